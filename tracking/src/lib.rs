@@ -1,0 +1,4 @@
+//! fluidbed-tracking: frames and video I/O, the camera model, the renderer, bead detection,
+//! linking, velocities and the θ / bed analysis (ARCHITECTURE.md §1, §6).
+
+pub mod camera;
