@@ -3,6 +3,9 @@
 
 mod camera;
 mod error;
+mod outdir;
+mod progress;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -19,6 +22,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a case (DEM; the fluid comes with the CFD solver) and write a run directory.
+    Simulate(simulate::SimulateArgs),
     /// Print a camera preset as camera.toml.
     Camera(camera::CameraArgs),
 }
@@ -26,6 +31,7 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Simulate(a) => simulate::run(a),
         Command::Camera(a) => camera::run(a),
     };
     if let Err(e) = result {

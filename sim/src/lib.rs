@@ -1,2 +1,13 @@
-//! fluidbed-sim: case files, the DEM of rigid bonded clumps, the fluid solver, the coupling
-//! and run output. SI units everywhere.
+//! fluidbed-sim: case files, the DEM of rigid bonded clumps, the fluid–particle forces, run
+//! output and the paper's data. SI units everywhere.
+
+pub mod bed;
+pub mod case;
+pub mod case_check;
+pub mod case_file;
+pub mod dem;
+pub mod drag;
+pub mod output;
+pub mod paper;
+pub mod run;
+pub mod team;

@@ -1,0 +1,146 @@
+//! Run output (ARCHITECTURE.md §2, §4): RUN/elements.csv, spheres.csv, bed.csv,
+//! particles/*.vtp, run.pvd, case.toml (as resolved) and log.txt.
+//!
+//! The CSV tables are written to `NAME.part` while the run goes and renamed when it ends, so
+//! a finished table is never half-written; VTK files and run.pvd are each written atomically.
+
+pub mod atomic;
+pub mod vtk;
+
+use crate::bed::BedMeasure;
+use crate::dem::DemState;
+use atomic::write_atomic;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use vtk::{pvd_document, vtp_document, VtpSphere};
+
+pub const ELEMENTS_HEADER: &str =
+    "frame,time_s,element,kind,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s,wx,wy,wz";
+pub const SPHERES_HEADER: &str = "frame,time_s,element,sphere,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s";
+pub const BED_HEADER: &str =
+    "time_s,bed_height_m,packing_fraction,pressure_drop_pa,bulk_packing_fraction,kinetic_energy_j";
+
+/// Writes one run directory.
+pub struct RunWriter {
+    dir: PathBuf,
+    vtk: bool,
+    elements: BufWriter<File>,
+    spheres: Option<BufWriter<File>>,
+    bed: BufWriter<File>,
+    pvd: Vec<(f64, String)>,
+    frame: u64,
+}
+
+impl RunWriter {
+    /// Creates the tables in `dir` (which must exist) and writes `case_toml`.
+    pub fn create(
+        dir: &Path,
+        case_toml: &str,
+        vtk: bool,
+        spheres_csv: bool,
+    ) -> std::io::Result<Self> {
+        write_atomic(&dir.join("case.toml"), case_toml.as_bytes())?;
+        if vtk {
+            std::fs::create_dir_all(dir.join("particles"))?;
+        }
+        let open = |name: &str, header: &str| -> std::io::Result<BufWriter<File>> {
+            let mut w = BufWriter::new(File::create(dir.join(format!("{name}.part")))?);
+            writeln!(w, "{header}")?;
+            Ok(w)
+        };
+        Ok(RunWriter {
+            dir: dir.to_path_buf(),
+            vtk,
+            elements: open("elements.csv", ELEMENTS_HEADER)?,
+            spheres: if spheres_csv {
+                Some(open("spheres.csv", SPHERES_HEADER)?)
+            } else {
+                None
+            },
+            bed: open("bed.csv", BED_HEADER)?,
+            pvd: Vec::new(),
+            frame: 0,
+        })
+    }
+
+    /// Appends one output frame of the DEM state; `pressure_drop_pa` is empty when unknown.
+    pub fn write_frame(
+        &mut self,
+        dem: &DemState,
+        kind: &str,
+        bed: &BedMeasure,
+        pressure_drop_pa: Option<f64>,
+    ) -> std::io::Result<()> {
+        let f = self.frame;
+        let t = dem.time_s;
+        let b = &dem.bodies;
+        for i in 0..dem.body_count() {
+            let (p, q, v, w) = (b.pos[i], b.quat[i], b.vel[i], b.omega[i]);
+            writeln!(
+                self.elements,
+                "{f},{t},{i},{kind},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                p.x, p.y, p.z, q.w, q.i, q.j, q.k, v.x, v.y, v.z, w.x, w.y, w.z
+            )?;
+        }
+        let s = &dem.spheres;
+        if let Some(out) = self.spheres.as_mut() {
+            for i in 0..dem.body_count() {
+                for (k, sph) in dem.body_spheres(i).enumerate() {
+                    let (p, v) = (s.pos[sph], s.vel[sph]);
+                    writeln!(
+                        out,
+                        "{f},{t},{i},{k},{},{},{},{},{},{},{}",
+                        p.x, p.y, p.z, s.radius[sph], v.x, v.y, v.z
+                    )?;
+                }
+            }
+        }
+        let dp = pressure_drop_pa.map(|v| v.to_string()).unwrap_or_default();
+        writeln!(
+            self.bed,
+            "{t},{},{},{dp},{},{}",
+            bed.height_m,
+            bed.packing_fraction,
+            bed.bulk_fraction,
+            dem.kinetic_energy()
+        )?;
+        if self.vtk {
+            let spheres: Vec<VtpSphere> = (0..dem.sphere_count())
+                .map(|k| VtpSphere {
+                    pos: s.pos[k].into(),
+                    radius: s.radius[k],
+                    element: s.body[k],
+                    vel: s.vel[k].into(),
+                })
+                .collect();
+            let rel = format!("particles/particles_{f:06}.vtp");
+            write_atomic(&self.dir.join(&rel), vtp_document(&spheres).as_bytes())?;
+            self.pvd.push((t, rel));
+            write_atomic(
+                &self.dir.join("run.pvd"),
+                pvd_document(&self.pvd).as_bytes(),
+            )?;
+        }
+        self.frame += 1;
+        Ok(())
+    }
+
+    /// Flushes the tables and gives them their final names.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        self.elements.flush()?;
+        self.bed.flush()?;
+        if let Some(s) = self.spheres.as_mut() {
+            s.flush()?;
+        }
+        let names: &[&str] = if self.spheres.is_some() {
+            &["elements.csv", "spheres.csv", "bed.csv"]
+        } else {
+            &["elements.csv", "bed.csv"]
+        };
+        for name in names {
+            std::fs::rename(self.dir.join(format!("{name}.part")), self.dir.join(name))?;
+        }
+        Ok(())
+    }
+}
