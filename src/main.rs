@@ -1,6 +1,7 @@
 //! `fluidbed`: the command-line front end. One module per subcommand, each thin: parse,
 //! call the crates, report (ARCHITECTURE.md §1, §3).
 
+mod bench;
 mod camera;
 mod error;
 mod outdir;
@@ -26,6 +27,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Print a camera preset as camera.toml.
     Camera(camera::CameraArgs),
+    /// Benchmarks against the reference codes (LIGGGHTS for the DEM).
+    Bench(bench::BenchArgs),
 }
 
 fn main() {
@@ -33,6 +36,7 @@ fn main() {
     let result = match &cli.command {
         Command::Simulate(a) => simulate::run(a),
         Command::Camera(a) => camera::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -2,6 +2,7 @@
 //! output and the paper's data. SI units everywhere.
 
 pub mod bed;
+pub mod bench;
 pub mod case;
 pub mod case_check;
 pub mod case_file;

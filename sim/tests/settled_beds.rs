@@ -75,7 +75,7 @@ fn settled_duo_beds_match_table1() {
 }
 
 #[test]
-#[ignore = "trio beds settle 12-19 % taller than Table 1 (φ0 0.37-0.39 vs 0.44); see docs/validation.md"]
+#[ignore = "trio beds settle 12-19 % taller than Table 1 (φ0 0.37-0.39 vs 0.44); see README, Validation"]
 fn all_four_settled_beds_within_5_percent_of_table1() {
     let cases = [
         ("duo150_u0.137", "duo", 150),

@@ -14,7 +14,7 @@ pub mod walls;
 
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
-use contact::{hertz_mindlin, ContactInput, ContactMaterial};
+use contact::{hertz_mindlin, hertz_mindlin_with_roots, ContactInput, ContactMaterial};
 use nalgebra::{UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
 use std::sync::{Arc, Mutex};
@@ -120,8 +120,8 @@ pub struct DemState {
     /// Time and step count when the time step was last set (time = origin + steps × dt).
     pub time_origin_s: f64,
     pub steps_origin: u64,
-    /// Per-thread force/torque accumulators (reused every step).
-    scratch: Vec<Vec<(Vector3<f64>, Vector3<f64>)>>,
+    /// Per-thread force-loop buffers (reused every step).
+    scratch: Vec<ForceScratch>,
     /// Worker threads when `params.threads > 1`.
     team: Option<Arc<SpinTeam>>,
 }
@@ -254,34 +254,88 @@ impl DemState {
     }
 
     /// First half of velocity Verlet for every body, then its spheres' positions and
-    /// velocities (with ω at the half step).
+    /// velocities (with ω at the half step). Bodies are independent: with several threads,
+    /// each takes a contiguous range of bodies and their spheres.
     fn kick_drift(&mut self, dt: f64) {
-        let h = 0.5 * dt;
+        let threads = self.params.threads.max(1);
+        let nb = self.bodies.pos.len();
+        let ns = self.spheres.pos.len();
+        let body_bounds: Vec<usize> = (0..=threads).map(|t| nb * t / threads).collect();
+        let sphere_bounds: Vec<usize> = body_bounds
+            .iter()
+            .map(|&b| self.bodies.first_sphere.get(b).map_or(ns, |&f| f as usize))
+            .collect();
         let b = &mut self.bodies;
         let s = &mut self.spheres;
-        let n_spheres = s.pos.len();
-        for i in 0..b.pos.len() {
-            // Work on local copies: reading back a just-stored Vector3 stalls store forwarding.
-            let tpl = &self.templates[b.template[i] as usize];
-            let v = b.vel[i] + b.force[i] * (h * tpl.inv_mass);
-            let l = b.ang_mom[i] + b.torque[i] * h;
-            let x = b.pos[i] + v * dt;
-            let mut q = b.quat[i];
-            rotation::drift(&mut q, &l, &tpl.inv_inertia, tpl.symmetry, dt);
-            let rot = q.to_rotation_matrix().into_inner();
-            let w = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
-            b.vel[i] = v;
-            b.ang_mom[i] = l;
-            b.pos[i] = x;
-            b.quat[i] = q;
-            b.omega[i] = w;
-            let end = b.first_sphere.get(i + 1).map_or(n_spheres, |&e| e as usize);
-            for k in b.first_sphere[i] as usize..end {
-                let arm = rot * s.offset[k];
-                s.arm[k] = arm;
-                s.pos[k] = x + arm;
-                s.vel[k] = v + w.cross(&arm);
+        let mut vel = split_mut(&mut b.vel, &body_bounds).into_iter();
+        let mut ang = split_mut(&mut b.ang_mom, &body_bounds).into_iter();
+        let mut pos = split_mut(&mut b.pos, &body_bounds).into_iter();
+        let mut quat = split_mut(&mut b.quat, &body_bounds).into_iter();
+        let mut omega = split_mut(&mut b.omega, &body_bounds).into_iter();
+        let mut arm = split_mut(&mut s.arm, &sphere_bounds).into_iter();
+        let mut spos = split_mut(&mut s.pos, &sphere_bounds).into_iter();
+        let mut svel = split_mut(&mut s.vel, &sphere_bounds).into_iter();
+        let mut chunks = Vec::with_capacity(threads);
+        for t in 0..threads {
+            let (b0, b1) = (body_bounds[t], body_bounds[t + 1]);
+            let (
+                Some(vel),
+                Some(ang),
+                Some(pos),
+                Some(quat),
+                Some(omega),
+                Some(arm),
+                Some(spos),
+                Some(svel),
+            ) = (
+                vel.next(),
+                ang.next(),
+                pos.next(),
+                quat.next(),
+                omega.next(),
+                arm.next(),
+                spos.next(),
+                svel.next(),
+            )
+            else {
+                break;
+            };
+            chunks.push(BodyChunk {
+                template: &b.template[b0..b1],
+                force: &b.force[b0..b1],
+                torque: &b.torque[b0..b1],
+                first: &b.first_sphere[b0..b1],
+                s_first: sphere_bounds[t],
+                s_end: sphere_bounds[t + 1],
+                offset: &s.offset[sphere_bounds[t]..sphere_bounds[t + 1]],
+                vel,
+                ang,
+                pos,
+                quat,
+                omega,
+                arm,
+                spos,
+                svel,
+            });
+        }
+        let templates = &self.templates;
+        if threads == 1 {
+            for c in &mut chunks {
+                c.kick_drift(templates, dt);
             }
+        } else {
+            let team = self
+                .team
+                .get_or_insert_with(|| Arc::new(SpinTeam::new(threads)))
+                .clone();
+            let chunks: Vec<Mutex<BodyChunk>> = chunks.into_iter().map(Mutex::new).collect();
+            team.run(&|w| {
+                if let Some(c) = chunks.get(w) {
+                    c.lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .kick_drift(templates, dt);
+                }
+            });
         }
     }
 
@@ -293,8 +347,12 @@ impl DemState {
             let l = b.ang_mom[i] + b.torque[i] * h;
             b.vel[i] += b.force[i] * (h * tpl.inv_mass);
             b.ang_mom[i] = l;
-            let rot = b.quat[i].to_rotation_matrix().into_inner();
-            b.omega[i] = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
+            b.omega[i] = if tpl.symmetry == rotation::Symmetry::Spherical {
+                l * tpl.inv_inertia.x
+            } else {
+                let rot = b.quat[i].to_rotation_matrix().into_inner();
+                rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+            };
         }
     }
 
@@ -304,11 +362,11 @@ impl DemState {
         let n = self.sphere_count();
         let threads = self.params.threads.max(1);
         if self.scratch.len() != threads {
-            self.scratch = vec![Vec::new(); threads];
+            self.scratch = vec![ForceScratch::default(); threads];
         }
         for buf in &mut self.scratch {
-            buf.clear();
-            buf.resize(n, (Vector3::zeros(), Vector3::zeros()));
+            buf.acc.clear();
+            buf.acc.resize(n, (Vector3::zeros(), Vector3::zeros()));
         }
         // Split spheres into `threads` ranges with about equal numbers of pairs.
         let nl = &mut self.neighbors;
@@ -377,8 +435,8 @@ impl DemState {
             let mut f = Vector3::zeros();
             let mut tq = Vector3::zeros();
             for buf in &self.scratch {
-                f += buf[k].0;
-                tq += buf[k].1;
+                f += buf.acc[k].0;
+                tq += buf.acc[k].1;
             }
             s.force[k] = f;
             s.torque[k] = tq;
@@ -428,13 +486,100 @@ impl DemState {
     }
 }
 
+/// The bodies (and their spheres) one thread integrates.
+struct BodyChunk<'a> {
+    template: &'a [u16],
+    force: &'a [Vector3<f64>],
+    torque: &'a [Vector3<f64>],
+    first: &'a [u32],
+    s_first: usize,
+    s_end: usize,
+    offset: &'a [Vector3<f64>],
+    vel: &'a mut [Vector3<f64>],
+    ang: &'a mut [Vector3<f64>],
+    pos: &'a mut [Vector3<f64>],
+    quat: &'a mut [UnitQuaternion<f64>],
+    omega: &'a mut [Vector3<f64>],
+    arm: &'a mut [Vector3<f64>],
+    spos: &'a mut [Vector3<f64>],
+    svel: &'a mut [Vector3<f64>],
+}
+
+impl BodyChunk<'_> {
+    fn kick_drift(&mut self, templates: &[ClumpTemplate], dt: f64) {
+        let h = 0.5 * dt;
+        for i in 0..self.vel.len() {
+            // Local copies: reading back a just-stored Vector3 stalls store forwarding.
+            let tpl = &templates[self.template[i] as usize];
+            let v = self.vel[i] + self.force[i] * (h * tpl.inv_mass);
+            let l = self.ang[i] + self.torque[i] * h;
+            let x = self.pos[i] + v * dt;
+            let mut q = self.quat[i];
+            rotation::drift(&mut q, &l, &tpl.inv_inertia, tpl.symmetry, dt);
+            self.vel[i] = v;
+            self.ang[i] = l;
+            self.pos[i] = x;
+            self.quat[i] = q;
+            let k0 = self.first[i] as usize - self.s_first;
+            let k1 = self.first.get(i + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
+            if tpl.symmetry == rotation::Symmetry::Spherical && tpl.offsets.len() == 1 {
+                // A lone sphere: its centre is the body's; no rotation matrix needed.
+                self.omega[i] = l * tpl.inv_inertia.x;
+                self.arm[k0] = Vector3::zeros();
+                self.spos[k0] = x;
+                self.svel[k0] = v;
+                continue;
+            }
+            let rot = q.to_rotation_matrix().into_inner();
+            let w = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
+            self.omega[i] = w;
+            for k in k0..k1 {
+                let arm = rot * self.offset[k];
+                self.arm[k] = arm;
+                self.spos[k] = x + arm;
+                self.svel[k] = v + w.cross(&arm);
+            }
+        }
+    }
+}
+
+/// Splits `v` at `bounds` (`bounds[0] = 0`, last = len) into disjoint mutable ranges.
+fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for w in bounds.windows(2) {
+        let (head, rest) = std::mem::take(&mut v).split_at_mut(w[1] - w[0]);
+        out.push(head);
+        v = rest;
+    }
+    out
+}
+
 type ForceJob<'a> = (
     usize,
     usize,
     &'a mut [Vector3<f64>],
     &'a mut [[Vector3<f64>; WALLS]],
-    &'a mut Vec<(Vector3<f64>, Vector3<f64>)>,
+    &'a mut ForceScratch,
 );
+
+/// Per-thread buffers of the force loop, reused every step.
+#[derive(Debug, Clone, Default)]
+struct ForceScratch {
+    /// Force and torque accumulated on each sphere.
+    acc: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// Contacts found this step: pair index, i, j, centre offset, and the staged scalars.
+    pair: Vec<u32>,
+    i: Vec<u32>,
+    j: Vec<u32>,
+    dvec: Vec<Vector3<f64>>,
+    d2: Vec<f64>,
+    rsum: Vec<f64>,
+    r_eff: Vec<f64>,
+    m_eff: Vec<f64>,
+    dist: Vec<f64>,
+    sqrt_rd: Vec<f64>,
+    sqrt_sn_m: Vec<f64>,
+}
 
 /// Read-only view of what the force loop needs.
 struct ForceContext<'a> {
@@ -456,57 +601,111 @@ impl ForceContext<'_> {
         self.templates[self.body_template[self.sph_body[sphere] as usize] as usize].mass_kg
     }
 
-    /// Pair and wall forces of spheres lo..hi into `buf` (force, torque about the centre).
+    /// Pair and wall forces of spheres lo..hi into `sc.acc` (force, torque about the centre).
+    /// Three stages: find the contacts, their square roots in one vectorisable pass, then the
+    /// forces — so the sqrt latency of one contact no longer stalls the next.
     fn run(
         &self,
         lo: usize,
         hi: usize,
         shear: &mut [Vector3<f64>],
         wall_shear: &mut [[Vector3<f64>; WALLS]],
-        buf: &mut [(Vector3<f64>, Vector3<f64>)],
+        sc: &mut ForceScratch,
     ) {
         let dt = self.params.dt_s;
         let pair_base = self.start[lo];
-        let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
+        sc.pair.clear();
+        sc.i.clear();
+        sc.j.clear();
+        sc.dvec.clear();
+        sc.d2.clear();
+        sc.rsum.clear();
+        sc.r_eff.clear();
+        sc.m_eff.clear();
         for i in lo..hi {
-            let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
-            let wi = self.omega[self.sph_body[i] as usize];
+            let (pi, ri) = (self.pos[i], self.radius[i]);
             let mi = self.mass(i);
             for k in self.start[i]..self.start[i + 1] {
                 let j = self.partner[k] as usize;
                 let dvec = self.pos[j] - pi;
                 let d2 = dvec.norm_squared();
-                let rsum = ri + self.radius[j];
-                let sh = &mut shear[k - pair_base];
+                let rj = self.radius[j];
+                let rsum = ri + rj;
                 if d2 >= rsum * rsum {
-                    *sh = Vector3::zeros();
+                    shear[k - pair_base] = Vector3::zeros();
                     continue;
                 }
-                let dist = d2.sqrt();
-                let n = dvec * (1.0 / dist);
-                let overlap = rsum - dist;
-                let rj = self.radius[j];
-                let (ci, cj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
-                let wj = self.omega[self.sph_body[j] as usize];
-                let v_ci = vi + wi.cross(&(n * ci));
-                let v_cj = self.vel[j] + wj.cross(&(n * -cj));
                 let mj = self.mass(j);
-                let input = ContactInput {
-                    normal: n,
-                    overlap_m: overlap,
-                    rel_vel: v_cj - v_ci,
-                    rel_omega: wj - wi,
-                    r_eff_m: ri * rj * (1.0 / rsum),
-                    m_eff_kg: mi * mj * (1.0 / (mi + mj)),
-                };
-                let cf = hertz_mindlin(&self.params.pp, &input, sh, dt);
-                let tq_i = (n * ci).cross(&cf.force) + cf.rolling_torque;
-                let tq_j = (n * cj).cross(&cf.force) - cf.rolling_torque;
-                buf[i].0 += cf.force;
-                buf[i].1 += tq_i;
-                buf[j].0 -= cf.force;
-                buf[j].1 += tq_j;
+                sc.pair.push((k - pair_base) as u32);
+                sc.i.push(i as u32);
+                sc.j.push(j as u32);
+                sc.dvec.push(dvec);
+                sc.d2.push(d2);
+                sc.rsum.push(rsum);
+                sc.r_eff.push(ri * rj * (1.0 / rsum));
+                sc.m_eff.push(mi * mj * (1.0 / (mi + mj)));
             }
+        }
+        let nc = sc.pair.len();
+        let two_y = 2.0 * self.params.pp.y_eff_pa;
+        sc.dist.clear();
+        sc.dist.extend(sc.d2.iter().map(|d2| d2.sqrt()));
+        sc.sqrt_rd.clear();
+        sc.sqrt_rd.extend(
+            sc.r_eff
+                .iter()
+                .zip(&sc.rsum)
+                .zip(&sc.dist)
+                .map(|((r, rs), d)| (r * (rs - d)).sqrt()),
+        );
+        sc.sqrt_sn_m.clear();
+        sc.sqrt_sn_m.extend(
+            sc.sqrt_rd
+                .iter()
+                .zip(&sc.m_eff)
+                .map(|(a, m)| (two_y * a * m).sqrt()),
+        );
+        let buf = &mut sc.acc;
+        for c in 0..nc {
+            let (i, j) = (sc.i[c] as usize, sc.j[c] as usize);
+            let dist = sc.dist[c];
+            let n = sc.dvec[c] * (1.0 / dist);
+            let overlap = sc.rsum[c] - dist;
+            let (ri, rj) = (self.radius[i], self.radius[j]);
+            let (ci, cj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+            let wi = self.omega[self.sph_body[i] as usize];
+            let wj = self.omega[self.sph_body[j] as usize];
+            let v_ci = self.vel[i] + wi.cross(&(n * ci));
+            let v_cj = self.vel[j] + wj.cross(&(n * -cj));
+            let input = ContactInput {
+                normal: n,
+                overlap_m: overlap,
+                rel_vel: v_cj - v_ci,
+                rel_omega: wj - wi,
+                r_eff_m: sc.r_eff[c],
+                m_eff_kg: sc.m_eff[c],
+            };
+            let sh = &mut shear[sc.pair[c] as usize];
+            let cf = hertz_mindlin_with_roots(
+                &self.params.pp,
+                &input,
+                sc.sqrt_rd[c],
+                sc.sqrt_sn_m[c],
+                sh,
+                dt,
+            );
+            let tq_i = (n * ci).cross(&cf.force) + cf.rolling_torque;
+            let tq_j = (n * cj).cross(&cf.force) - cf.rolling_torque;
+            buf[i].0 += cf.force;
+            buf[i].1 += tq_i;
+            buf[j].0 -= cf.force;
+            buf[j].1 += tq_j;
+        }
+        let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
+        for i in lo..hi {
+            let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
+            let wi = self.omega[self.sph_body[i] as usize];
+            let mi = self.mass(i);
             // Walls.
             let hist = &mut wall_shear[i - lo];
             let hits = self.params.walls.contacts(&pi, ri, &mut wall_hits);

@@ -1,0 +1,131 @@
+//! The reference DEM benchmarks of `shared/bench/liggghts/` rebuilt in fluidbed with the same
+//! particles, properties, pipe, insertion region and time step: `in.settle600` (600 Al spheres
+//! poured and settled) and `in.settle300duos` (300 duos). The figure of merit is the cost per
+//! step in the dense, settled state.
+
+use crate::case::Shape;
+use crate::dem::clump::ClumpTemplate;
+use crate::dem::insert::{insert_random, InsertRegion};
+use crate::dem::walls::PipeWalls;
+use crate::dem::{DemParams, DemState};
+use nalgebra::Vector3;
+use std::time::Instant;
+
+/// One benchmark's set-up (defaults = the LIGGGHTS inputs).
+#[derive(Debug, Clone)]
+pub struct SettleBench {
+    /// Element shape (`in.settle600`: spheres; `in.settle300duos`: duos).
+    pub shape: Shape,
+    /// Number of elements.
+    pub count: usize,
+    /// Settling steps before the timed segment (LIGGGHTS `NSTEPS`).
+    pub settle_steps: u64,
+    /// Timed steps in the settled state (LIGGGHTS `NSTEPS2`).
+    pub timed_steps: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Insertion seed.
+    pub seed: u64,
+}
+
+/// What a benchmark measured.
+#[derive(Debug, Clone, Copy)]
+pub struct BenchResult {
+    /// Wall µs per step in the timed (dense) segment.
+    pub us_per_step: f64,
+    /// Elements × steps per second in the timed segment.
+    pub element_steps_per_s: f64,
+    /// Highest sphere centre after settling (m) — LIGGGHTS `c_zmax`.
+    pub z_max_m: f64,
+    /// Mean sphere centre height (m) — LIGGGHTS `c_zavg`.
+    pub z_mean_m: f64,
+    /// Pairs in the neighbour list in the dense state.
+    pub pairs: usize,
+    /// Wall seconds of the settling segment.
+    pub settle_wall_s: f64,
+}
+
+impl SettleBench {
+    /// `in.settle600` with LIGGGHTS' README step counts.
+    pub fn spheres600() -> Self {
+        SettleBench {
+            shape: Shape::Sphere,
+            count: 600,
+            settle_steps: 300_000,
+            timed_steps: 20_000,
+            threads: 1,
+            seed: 1,
+        }
+    }
+
+    /// `in.settle300duos`.
+    pub fn duos300() -> Self {
+        SettleBench {
+            shape: Shape::Duo,
+            count: 300,
+            ..Self::spheres600()
+        }
+    }
+
+    /// The DEM state right after insertion (velocity −0.5 m/s down, as `insert/pack`).
+    pub fn initial_state(&self) -> DemState {
+        let params = DemParams {
+            walls: PipeWalls {
+                radius_m: 0.0127,
+                top_m: 0.40, // the LIGGGHTS box top; no wall there
+                top: false,
+            },
+            skin_m: 0.0006,
+            threads: self.threads,
+            ..DemParams::default()
+        };
+        let mut dem = DemState::new(params);
+        let tpl = ClumpTemplate::new(self.shape, 4.8e-3, 2760.0, 0.0);
+        let t = dem.add_template(tpl.clone());
+        // `region ins cylinder z 0 0 0.0115 0.005 0.39` with `all_in yes`.
+        let region = InsertRegion {
+            pipe_radius_m: 0.0115,
+            z_min_m: 0.005 + tpl.bounding_radius_m,
+            z_max_m: 0.39 - tpl.bounding_radius_m,
+            pipe_length_m: 0.39,
+        };
+        let placed = insert_random(&tpl, self.count, &region, self.seed).unwrap_or_default();
+        for p in placed {
+            dem.add_body(
+                t,
+                p.pos,
+                p.quat,
+                Vector3::new(0.0, 0.0, -0.5),
+                Vector3::zeros(),
+            );
+        }
+        dem.refresh();
+        dem
+    }
+
+    /// Settles, then times the dense segment.
+    pub fn run(&self) -> BenchResult {
+        let mut dem = self.initial_state();
+        let t0 = Instant::now();
+        for _ in 0..self.settle_steps {
+            dem.step();
+        }
+        let settle_wall_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        for _ in 0..self.timed_steps {
+            dem.step();
+        }
+        let timed = t1.elapsed().as_secs_f64();
+        let z = &dem.spheres.pos;
+        let z_max_m = z.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+        let z_mean_m = z.iter().map(|p| p.z).sum::<f64>() / z.len().max(1) as f64;
+        BenchResult {
+            us_per_step: timed * 1e6 / self.timed_steps.max(1) as f64,
+            element_steps_per_s: (dem.body_count() as f64 * self.timed_steps as f64) / timed,
+            z_max_m,
+            z_mean_m,
+            pairs: dem.neighbors.len(),
+            settle_wall_s,
+        }
+    }
+}

@@ -1,0 +1,248 @@
+//! `fluidbed bench dem`: the LIGGGHTS reference benchmarks run by fluidbed and, when the
+//! `liggghts` binary is installed, by LIGGGHTS in the same invocation, side by side.
+
+use crate::error::{CliError, CliResult};
+use clap::{Args, Subcommand};
+use fluidbed_sim::bench::{BenchResult, SettleBench};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub which: BenchWhich,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchWhich {
+    /// DEM: in.settle600 (600 spheres) and in.settle300duos (300 duos), µs per step in the
+    /// settled state, against LIGGGHTS serial and `mpirun -np 2` when available.
+    Dem(DemBenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct DemBenchArgs {
+    /// Folder with LIGGGHTS' in.settle600 and in.settle300duos.
+    #[arg(long, default_value = "../shared/bench/liggghts")]
+    pub inputs: PathBuf,
+    /// Settling steps before the timed segment (dt = 1e-6 s).
+    #[arg(long, default_value_t = 300_000)]
+    pub steps: u64,
+    /// Timed steps in the settled state.
+    #[arg(long, default_value_t = 20_000)]
+    pub timed_steps: u64,
+    /// fluidbed worker threads to measure (comma list).
+    #[arg(long, default_value = "1,2", value_delimiter = ',')]
+    pub threads: Vec<usize>,
+    /// Skip the LIGGGHTS runs.
+    #[arg(long)]
+    pub no_reference: bool,
+    /// Skip the duo benchmark.
+    #[arg(long)]
+    pub spheres_only: bool,
+}
+
+pub fn run(args: &BenchArgs) -> CliResult {
+    match &args.which {
+        BenchWhich::Dem(a) => dem(a),
+    }
+}
+
+/// LIGGGHTS' figures from its log: µs/step of the last run and the settled z_max, z_mean.
+#[derive(Debug, Clone, Copy)]
+struct Reference {
+    us_per_step: f64,
+    z_max_m: Option<f64>,
+    z_mean_m: Option<f64>,
+}
+
+fn dem(a: &DemBenchArgs) -> CliResult {
+    let have_liggghts = !a.no_reference && which("liggghts");
+    let have_mpi = have_liggghts && which("mpirun");
+    println!(
+        "DEM benchmark: settle {} steps, time {} steps (dt 1e-6 s)",
+        a.steps, a.timed_steps
+    );
+    let mut cases = vec![("in.settle600", SettleBench::spheres600(), "sphere")];
+    if !a.spheres_only {
+        cases.push(("in.settle300duos", SettleBench::duos300(), "duo"));
+    }
+    for (input, base, unit) in cases {
+        println!("\n== {input} ({} {unit}s) ==", base.count);
+        let mut best_ours: Option<(usize, BenchResult)> = None;
+        for &t in &a.threads {
+            let b = SettleBench {
+                settle_steps: a.steps,
+                timed_steps: a.timed_steps,
+                threads: t,
+                ..base.clone()
+            };
+            let r = b.run();
+            println!(
+                "fluidbed {t} thread(s): {:.1} µs/step, {:.2} M {unit}-steps/s, z_max {:.4} m, z_mean {:.4} m ({} pairs; settling took {:.1} s)",
+                r.us_per_step,
+                r.element_steps_per_s / 1e6,
+                r.z_max_m,
+                r.z_mean_m,
+                r.pairs,
+                r.settle_wall_s
+            );
+            if best_ours.is_none_or(|(_, o)| r.us_per_step < o.us_per_step) {
+                best_ours = Some((t, r));
+            }
+        }
+        if !have_liggghts {
+            println!("LIGGGHTS: not run (binary `liggghts` not found or --no-reference)");
+            continue;
+        }
+        let path = a.inputs.join(input);
+        if !path.is_file() {
+            return Err(CliError::Input(format!(
+                "{}: LIGGGHTS input not found (set --inputs)",
+                path.display()
+            )));
+        }
+        let mut best_ref: Option<(String, Reference)> = None;
+        let mut runs = vec![("serial".to_string(), 1usize)];
+        if have_mpi {
+            runs.push(("mpirun -np 2".to_string(), 2));
+        }
+        for (label, np) in runs {
+            match liggghts(&path, np, a.steps, a.timed_steps) {
+                Ok(r) => {
+                    println!(
+                        "LIGGGHTS {label}: {:.1} µs/step, z_max {}, z_mean {}",
+                        r.us_per_step,
+                        r.z_max_m.map_or("-".into(), |z| format!("{z:.4} m")),
+                        r.z_mean_m.map_or("-".into(), |z| format!("{z:.4} m"))
+                    );
+                    if best_ref
+                        .as_ref()
+                        .is_none_or(|(_, o)| r.us_per_step < o.us_per_step)
+                    {
+                        best_ref = Some((label, r));
+                    }
+                }
+                Err(e) => println!("LIGGGHTS {label}: failed: {e}"),
+            }
+        }
+        if let (Some((t, ours)), Some((label, r))) = (best_ours, best_ref) {
+            println!(
+                "ratio: fluidbed ({t} threads) is {:.2}× faster per step than LIGGGHTS ({label})",
+                r.us_per_step / ours.us_per_step
+            );
+            if let Some(z) = r.z_max_m {
+                println!(
+                    "settled top z_max: fluidbed {:.4} m vs LIGGGHTS {z:.4} m ({:+.1} %)",
+                    ours.z_max_m,
+                    100.0 * (ours.z_max_m / z - 1.0)
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn which(bin: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(bin).is_file()))
+}
+
+fn liggghts(input: &Path, np: usize, steps: u64, timed: u64) -> Result<Reference, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let input = std::fs::canonicalize(input).map_err(|e| e.to_string())?;
+    let mut cmd = if np > 1 {
+        let mut c = Command::new("mpirun");
+        c.args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "-np",
+            &np.to_string(),
+            "liggghts",
+        ]);
+        c
+    } else {
+        Command::new("liggghts")
+    };
+    let t0 = Instant::now();
+    let out = cmd
+        .current_dir(dir.path())
+        .arg("-in")
+        .arg(&input)
+        .args([
+            "-var",
+            "NSTEPS",
+            &steps.to_string(),
+            "-var",
+            "NSTEPS2",
+            &timed.to_string(),
+            "-var",
+            "DUMP",
+            "settled.dump",
+        ])
+        .output()
+        .map_err(|e| e.to_string())?;
+    let log = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() {
+        return Err(format!(
+            "exit {:?} after {:.0} s",
+            out.status.code(),
+            t0.elapsed().as_secs_f64()
+        ));
+    }
+    parse_log(&log, timed).ok_or_else(|| "no `Loop time` for the timed segment in its log".into())
+}
+
+/// Reads "Loop time of T on P procs for N steps" of the timed run and the last thermo row's
+/// c_zmax/c_zavg columns (when the input prints them).
+fn parse_log(log: &str, timed: u64) -> Option<Reference> {
+    let mut us = None;
+    let mut header: Vec<&str> = vec![];
+    let mut zmax = None;
+    let mut zavg = None;
+    for line in log.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        if w.first() == Some(&"Step") {
+            header = w.clone();
+            continue;
+        }
+        if line.starts_with("Loop time of") {
+            let t: f64 = w.get(3)?.parse().ok()?;
+            let n: u64 = w.get(8)?.parse().ok()?;
+            if n == timed {
+                us = Some(t * 1e6 / n as f64);
+            }
+            header.clear();
+            continue;
+        }
+        if !header.is_empty() && w.len() == header.len() && w[0].parse::<u64>().is_ok() {
+            for (h, v) in header.iter().zip(&w) {
+                match *h {
+                    "c_zmax" => zmax = v.parse().ok(),
+                    "c_zavg" => zavg = v.parse().ok(),
+                    _ => {}
+                }
+            }
+        }
+    }
+    Some(Reference {
+        us_per_step: us?,
+        z_max_m: zmax,
+        z_mean_m: zavg,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_a_liggghts_log() {
+        let log = "Step Atoms KinEng c_rke c_zmax c_zavg CPU \n  300001 600 1e-9 1e-10 0.1333 0.0670 30.1 \nLoop time of 2.032 on 1 procs for 20000 steps with 600 atoms\n";
+        let r = parse_log(log, 20000).unwrap();
+        assert!((r.us_per_step - 101.6).abs() < 1e-9);
+        assert_eq!(r.z_max_m, Some(0.1333));
+        assert_eq!(r.z_mean_m, Some(0.0670));
+    }
+}
