@@ -41,6 +41,10 @@ pub struct DemBenchArgs {
     /// Skip the duo benchmark.
     #[arg(long)]
     pub spheres_only: bool,
+    /// Also settle 191 trios against LIGGGHTS multisphere (`sim/benches/liggghts/in.settle200trios`):
+    /// a check of the settled trio bed, not a timing.
+    #[arg(long)]
+    pub trios: bool,
 }
 
 pub fn run(args: &BenchArgs) -> CliResult {
@@ -64,17 +68,38 @@ fn dem(a: &DemBenchArgs) -> CliResult {
         "DEM benchmark: settle {} steps, time {} steps (dt 1e-6 s)",
         a.steps, a.timed_steps
     );
-    let mut cases = vec![("in.settle600", SettleBench::spheres600(), "sphere")];
+    let mut cases = vec![(
+        a.inputs.join("in.settle600"),
+        SettleBench::spheres600(),
+        "sphere",
+    )];
     if !a.spheres_only {
-        cases.push(("in.settle300duos", SettleBench::duos300(), "duo"));
+        cases.push((
+            a.inputs.join("in.settle300duos"),
+            SettleBench::duos300(),
+            "duo",
+        ));
     }
-    for (input, base, unit) in cases {
+    if a.trios {
+        let own = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("sim/benches/liggghts/in.settle200trios");
+        cases.push((own, SettleBench::trios191(), "trio"));
+    }
+    for (path, base, unit) in cases {
+        let input = path
+            .file_name()
+            .map_or("?".into(), |f| f.to_string_lossy().to_string());
+        let (steps, timed_steps) = if unit == "trio" {
+            (base.settle_steps, base.timed_steps)
+        } else {
+            (a.steps, a.timed_steps)
+        };
         println!("\n== {input} ({} {unit}s) ==", base.count);
         let mut best_ours: Option<(usize, BenchResult)> = None;
         for &t in &a.threads {
             let b = SettleBench {
-                settle_steps: a.steps,
-                timed_steps: a.timed_steps,
+                settle_steps: steps,
+                timed_steps,
                 threads: t,
                 ..base.clone()
             };
@@ -96,7 +121,6 @@ fn dem(a: &DemBenchArgs) -> CliResult {
             println!("LIGGGHTS: not run (binary `liggghts` not found or --no-reference)");
             continue;
         }
-        let path = a.inputs.join(input);
         if !path.is_file() {
             return Err(CliError::Input(format!(
                 "{}: LIGGGHTS input not found (set --inputs)",
@@ -109,7 +133,7 @@ fn dem(a: &DemBenchArgs) -> CliResult {
             runs.push(("mpirun -np 2".to_string(), 2));
         }
         for (label, np) in runs {
-            match liggghts(&path, np, a.steps, a.timed_steps) {
+            match liggghts(&path, np, steps, timed_steps) {
                 Ok(r) => {
                     println!(
                         "LIGGGHTS {label}: {:.1} µs/step, z_max {}, z_mean {}",

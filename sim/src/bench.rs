@@ -26,6 +26,8 @@ pub struct SettleBench {
     pub threads: usize,
     /// Insertion seed.
     pub seed: u64,
+    /// Top of the insertion cylinder (m); the LIGGGHTS box ends 0.01 m above it.
+    pub insert_top_m: f64,
 }
 
 /// What a benchmark measured.
@@ -55,6 +57,7 @@ impl SettleBench {
             timed_steps: 20_000,
             threads: 1,
             seed: 1,
+            insert_top_m: 0.39,
         }
     }
 
@@ -67,12 +70,26 @@ impl SettleBench {
         }
     }
 
+    /// `in.settle200trios` (fluidbed's own LIGGGHTS input in `sim/benches/liggghts/`): 200
+    /// trios in a 0.58 m insertion cylinder — LIGGGHTS' insert/pack places 191 of them, so
+    /// compare with `count = 191`.
+    pub fn trios191() -> Self {
+        SettleBench {
+            shape: Shape::Trio,
+            count: 191,
+            settle_steps: 500_000,
+            timed_steps: 1000,
+            insert_top_m: 0.58,
+            ..Self::spheres600()
+        }
+    }
+
     /// The DEM state right after insertion (velocity −0.5 m/s down, as `insert/pack`).
     pub fn initial_state(&self) -> DemState {
         let params = DemParams {
             walls: PipeWalls {
                 radius_m: 0.0127,
-                top_m: 0.40, // the LIGGGHTS box top; no wall there
+                top_m: self.insert_top_m + 0.01, // the LIGGGHTS box top; no wall there
                 top: false,
             },
             skin_m: 0.0006,
@@ -86,8 +103,8 @@ impl SettleBench {
         let region = InsertRegion {
             pipe_radius_m: 0.0115,
             z_min_m: 0.005 + tpl.bounding_radius_m,
-            z_max_m: 0.39 - tpl.bounding_radius_m,
-            pipe_length_m: 0.39,
+            z_max_m: self.insert_top_m - tpl.bounding_radius_m,
+            pipe_length_m: self.insert_top_m,
         };
         let placed = insert_random(&tpl, self.count, &region, self.seed).unwrap_or_default();
         for p in placed {

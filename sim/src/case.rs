@@ -200,8 +200,8 @@ impl Default for Time {
 #[serde(default)]
 pub struct Cfd {
     /// Cells across the pipe diameter (Cartesian grid with the circular wall imposed; the axial
-    /// cell size equals the transverse one). 13 gives ≈ 36 000 fluid cells for the 0.55 m pipe,
-    /// as the paper's 36 250-cell mesh.
+    /// cell size equals the transverse one). 13 gives 38 497 fluid cells for the 0.55 m pipe,
+    /// close to the paper's 36 250-cell mesh.
     pub cells_across: usize,
     /// PISO pressure correctors. Paper: 2.
     pub correctors: usize,

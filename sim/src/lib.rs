@@ -6,6 +6,7 @@ pub mod bench;
 pub mod case;
 pub mod case_check;
 pub mod case_file;
+pub mod cfd;
 pub mod dem;
 pub mod drag;
 pub mod output;
