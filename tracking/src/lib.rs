@@ -2,3 +2,5 @@
 //! linking, velocities and the θ / bed analysis (ARCHITECTURE.md §1, §6).
 
 pub mod camera;
+pub mod jam;
+pub mod theta;
