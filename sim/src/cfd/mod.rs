@@ -2,5 +2,6 @@
 //! with its circular wall, and the pressure solve. The volume-averaged Navier–Stokes
 //! stepping and the coupling build on these.
 
+pub mod flow;
 pub mod grid;
 pub mod pressure;

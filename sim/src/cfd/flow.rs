@@ -1,0 +1,311 @@
+//! Incompressible single-phase flow in the pipe on a staggered (MAC) grid: face velocities
+//! u (+x faces), v (+y faces), w (+z faces) of the cells of [`PipeGrid`], advanced by an
+//! explicit predictor (first-order upwind advection, central diffusion) and a pressure
+//! projection. The curved wall enters the axial momentum through ghost values that put
+//! w = 0 exactly on the circle (second-order Dirichlet, Gibou et al. 2002), so the staircase
+//! of the mask does not set the flow's cross-section.
+//!
+//! This is the fluid half of the CFD-DEM without particles (ε = 1): the void fraction and
+//! the coupling forces enter through `eps` and `body_force` in the coupled solver.
+
+use super::grid::PipeGrid;
+use super::pressure::{PressureOperator, SolveStats};
+
+const NONE: u32 = u32::MAX;
+
+/// Fluid parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct FlowParams {
+    /// Density (kg/m³).
+    pub density: f64,
+    /// Kinematic viscosity (m²/s).
+    pub nu_m2_s: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Relative tolerance of the pressure solve.
+    pub pressure_tolerance: f64,
+    /// Smallest wall distance fraction used by the ghost values (stability).
+    pub theta_min: f64,
+}
+
+/// State of the flow.
+#[derive(Debug, Clone)]
+pub struct Flow {
+    pub grid: PipeGrid,
+    pub params: FlowParams,
+    /// Face velocities (m/s): +x, +y, +z faces of each cell (0 on wall faces).
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
+    pub w: Vec<f64>,
+    /// Kinematic pressure p/ρ at cell centres (m²/s²), 0 at the outlet.
+    pub p: Vec<f64>,
+    /// Velocity through the inlet faces (m/s), uniform.
+    pub w_inlet: f64,
+    nb: Vec<[u32; 6]>,
+    /// Wall fraction θ ∈ (0, 1] toward −x, +x, −y, +y for the w faces (1 = fluid neighbour).
+    wall_theta: Vec<[f64; 4]>,
+    pressure: PressureOperator,
+    time_s: f64,
+}
+
+impl Flow {
+    pub fn new(grid: PipeGrid, params: FlowParams) -> Self {
+        let n = grid.len();
+        let mut nb = vec![[NONE; 6]; n];
+        let mut wall_theta = vec![[1.0; 4]; n];
+        let r = grid.radius_m;
+        let dx = grid.dx_m;
+        for c in 0..n {
+            let [i, j, k] = grid.cells[c].map(i64::from);
+            let ids = [
+                (i - 1, j, k),
+                (i + 1, j, k),
+                (i, j - 1, k),
+                (i, j + 1, k),
+                (i, j, k - 1),
+                (i, j, k + 1),
+            ];
+            for (d, (a, b, cc)) in ids.into_iter().enumerate() {
+                if let Some(x) = grid.fluid_index(a, b, cc) {
+                    nb[c][d] = x as u32;
+                }
+            }
+            let [x, y, _] = grid.centre(c);
+            for d in 0..4 {
+                if nb[c][d] == NONE {
+                    // Distance along the axis direction from the centre to the circle.
+                    let (along, across, sign) = match d {
+                        0 => (x, y, -1.0),
+                        1 => (x, y, 1.0),
+                        2 => (y, x, -1.0),
+                        _ => (y, x, 1.0),
+                    };
+                    let reach = (r * r - across * across).max(0.0).sqrt();
+                    let dist = reach - sign * along;
+                    wall_theta[c][d] = (dist / dx).clamp(params.theta_min, 1.0);
+                }
+            }
+        }
+        let pressure = PressureOperator::new(&grid, |_, _| 1.0);
+        Flow {
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+            w: vec![0.0; n],
+            p: vec![0.0; n],
+            w_inlet: 0.0,
+            nb,
+            wall_theta,
+            pressure,
+            grid,
+            params,
+            time_s: 0.0,
+        }
+    }
+
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Sets the inlet so that the mean velocity over the true circular cross-section is
+    /// `u_mean` (the staircase area of the mask differs from πR²).
+    pub fn set_inlet_mean_velocity(&mut self, u_mean: f64) {
+        let a_circle = std::f64::consts::PI * self.grid.radius_m * self.grid.radius_m;
+        let a_cells = self.grid.per_layer as f64 * self.grid.dx_m * self.grid.dx_m;
+        self.w_inlet = u_mean * a_circle / a_cells;
+    }
+
+    /// Volume flow through the +z faces of axial layer `k` (m³/s).
+    pub fn flow_rate(&self, k: usize) -> f64 {
+        let a = self.grid.dx_m * self.grid.dx_m;
+        let range = k * self.grid.per_layer..(k + 1) * self.grid.per_layer;
+        self.w[range].iter().sum::<f64>() * a
+    }
+
+    /// One time step: predictor, then projection. Returns the pressure-solve statistics.
+    pub fn step(&mut self) -> SolveStats {
+        let n = self.grid.len();
+        let dx = self.grid.dx_m;
+        let dt = self.params.dt_s;
+        let nu = self.params.nu_m2_s;
+        let inv_dx = 1.0 / dx;
+        let inv_dx2 = inv_dx * inv_dx;
+        let mut w_new = vec![0.0; n];
+        let mut u_new = vec![0.0; n];
+        let mut v_new = vec![0.0; n];
+        for c in 0..n {
+            let nbc = self.nb[c];
+            // --- axial velocity at the +z face of c.
+            let wc = self.w[c];
+            let w_below = if nbc[4] == NONE {
+                self.w_inlet
+            } else {
+                self.w[nbc[4] as usize]
+            };
+            let w_above = if nbc[5] == NONE {
+                wc
+            } else {
+                self.w[nbc[5] as usize]
+            };
+            let mut lap = (w_above - 2.0 * wc + w_below) * inv_dx2;
+            for (&nd, &th) in nbc[..4].iter().zip(&self.wall_theta[c]) {
+                let wn = if nd == NONE {
+                    wc * (1.0 - 1.0 / th) // ghost: linear through 0 at the wall
+                } else {
+                    self.w[nd as usize]
+                };
+                lap += (wn - wc) * inv_dx2;
+            }
+            // Upwind advection w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y (transverse velocities averaged
+            // to the w location).
+            let dwdz = if wc > 0.0 { wc - w_below } else { w_above - wc } * inv_dx;
+            let ubar = self.face_avg_transverse(c, 0);
+            let vbar = self.face_avg_transverse(c, 1);
+            let dwdx = self.upwind_diff(&self.w, c, 0, ubar, wc) * inv_dx;
+            let dwdy = self.upwind_diff(&self.w, c, 2, vbar, wc) * inv_dx;
+            w_new[c] = wc + dt * (nu * lap - wc * dwdz - ubar * dwdx - vbar * dwdy);
+            // --- transverse velocities at the +x and +y faces (0 on wall faces).
+            for (vel, out, d) in [(&self.u, &mut u_new, 1usize), (&self.v, &mut v_new, 3usize)] {
+                if nbc[d] == NONE {
+                    out[c] = 0.0;
+                    continue;
+                }
+                let vc = vel[c];
+                let mut lap = 0.0;
+                for (dd, &nd) in nbc.iter().enumerate() {
+                    let vn = match nd {
+                        NONE if dd == 4 => 0.0, // inlet: no transverse flow
+                        NONE if dd == 5 => vc,  // outlet: zero gradient
+                        NONE => -vc,            // staircase wall at the face
+                        x => vel[x as usize],
+                    };
+                    lap += (vn - vc) * inv_dx2;
+                }
+                let wbar = 0.5 * (wc + self.w[nbc[d] as usize]);
+                let dvdz = self.upwind_diff(vel, c, 4, wbar, vc) * inv_dx;
+                out[c] = vc + dt * (nu * lap - wbar * dvdz);
+            }
+        }
+        self.u = u_new;
+        self.v = v_new;
+        self.w = w_new;
+        // Projection: A φ = −∇·u*/dt, then u −= dt ∇φ.
+        let div: Vec<f64> = (0..n).map(|c| self.divergence(c)).collect();
+        let source: Vec<f64> = div.iter().map(|d| d / dt).collect();
+        let b = self.pressure.rhs(&source, 0.0);
+        let stats = self
+            .pressure
+            .solve(&b, &mut self.p, self.params.pressure_tolerance, 5000);
+        for c in 0..n {
+            let nbc = self.nb[c];
+            let pc = self.p[c];
+            if nbc[1] != NONE {
+                self.u[c] -= dt * (self.p[nbc[1] as usize] - pc) * inv_dx;
+            }
+            if nbc[3] != NONE {
+                self.v[c] -= dt * (self.p[nbc[3] as usize] - pc) * inv_dx;
+            }
+            self.w[c] -= dt
+                * if nbc[5] != NONE {
+                    (self.p[nbc[5] as usize] - pc) * inv_dx
+                } else {
+                    (0.0 - pc) * 2.0 * inv_dx
+                };
+        }
+        self.time_s += dt;
+        stats
+    }
+
+    /// ∇·u of cell c (1/s).
+    pub fn divergence(&self, c: usize) -> f64 {
+        let nbc = self.nb[c];
+        let u_w = if nbc[0] == NONE {
+            0.0
+        } else {
+            self.u[nbc[0] as usize]
+        };
+        let v_s = if nbc[2] == NONE {
+            0.0
+        } else {
+            self.v[nbc[2] as usize]
+        };
+        let w_b = if nbc[4] == NONE {
+            self.w_inlet
+        } else {
+            self.w[nbc[4] as usize]
+        };
+        (self.u[c] - u_w + self.v[c] - v_s + self.w[c] - w_b) / self.grid.dx_m
+    }
+
+    /// Transverse velocity (axis 0: u, 1: v) averaged to the +z face of c.
+    fn face_avg_transverse(&self, c: usize, axis: usize) -> f64 {
+        let (vel, minus) = if axis == 0 {
+            (&self.u, 0)
+        } else {
+            (&self.v, 2)
+        };
+        let above = self.nb[c][5];
+        let mut sum = vel[c];
+        let mut cnt = 1.0;
+        if self.nb[c][minus] != NONE {
+            sum += vel[self.nb[c][minus] as usize];
+            cnt += 1.0;
+        }
+        if above != NONE {
+            let a = above as usize;
+            sum += vel[a];
+            cnt += 1.0;
+            if self.nb[a][minus] != NONE {
+                sum += vel[self.nb[a][minus] as usize];
+                cnt += 1.0;
+            }
+        }
+        2.0 * sum / cnt * 0.5
+    }
+
+    /// Upwind difference of `field` at c along the direction pair starting at `minus`
+    /// (0: x, 2: y, 4: z), for advecting velocity `a`; wall neighbours count as 0.
+    fn upwind_diff(&self, field: &[f64], c: usize, minus: usize, a: f64, fc: f64) -> f64 {
+        let get = |d: usize| match self.nb[c][d] {
+            NONE => 0.0,
+            x => field[x as usize],
+        };
+        if a > 0.0 {
+            fc - get(minus)
+        } else {
+            get(minus + 1) - fc
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projection_leaves_a_divergence_free_field() {
+        let grid = PipeGrid::new(0.0254, 0.05, 9);
+        let params = FlowParams {
+            density: 1000.0,
+            nu_m2_s: 1e-4,
+            dt_s: 1e-3,
+            pressure_tolerance: 1e-10,
+            theta_min: 0.1,
+        };
+        let mut f = Flow::new(grid, params);
+        f.set_inlet_mean_velocity(0.05);
+        for _ in 0..5 {
+            f.step();
+        }
+        let max_div = (0..f.grid.len())
+            .map(|c| f.divergence(c).abs())
+            .fold(0.0, f64::max);
+        // Mass conserved to the solver tolerance: |∇·u| dx ≪ U.
+        assert!(max_div * f.grid.dx_m < 1e-8, "{max_div}");
+        // Same flow through every layer.
+        let q0 = f.flow_rate(0);
+        for k in 1..f.grid.nz {
+            assert!((f.flow_rate(k) / q0 - 1.0).abs() < 1e-8);
+        }
+    }
+}
