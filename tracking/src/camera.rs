@@ -253,6 +253,7 @@ impl Camera {
         let text = toml::to_string_pretty(self).map_err(std::io::Error::other)?;
         let dir = path.parent().unwrap_or_else(|| Path::new("."));
         let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
+        crate::truth::world_readable(tmp.as_file())?;
         std::io::Write::write_all(&mut tmp, text.as_bytes())?;
         tmp.persist(path).map_err(|e| e.error)?;
         Ok(())

@@ -2,3 +2,7 @@
 //! linking, velocities and the θ / bed analysis (ARCHITECTURE.md §1, §6).
 
 pub mod camera;
+pub mod movie_writer;
+pub mod render;
+pub mod spheres;
+pub mod truth;

@@ -1,0 +1,297 @@
+//! Writing 8-bit grey frames as a movie: `movie.avi` (Motion-JPEG through OpenCV, behind the
+//! `video` feature) or numbered frames `frames/000000.png` (or `.tiff`).
+
+use ndarray::Array2;
+use std::path::{Path, PathBuf};
+
+/// The movie file name inside a movie directory.
+pub const MOVIE_FILE: &str = "movie.avi";
+/// The frames directory name inside a movie directory.
+pub const FRAMES_DIR: &str = "frames";
+
+/// Output container.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MovieFormat {
+    /// `movie.avi`, Motion-JPEG (needs the `video` feature).
+    Avi,
+    /// `frames/000000.png`, … (8-bit grey PNG).
+    Png,
+    /// `frames/000000.tiff`, … (8-bit grey TIFF, uncompressed).
+    Tiff,
+}
+
+impl MovieFormat {
+    /// AVI where this build has video support, PNG frames otherwise.
+    pub fn default_for_build() -> Self {
+        if cfg!(feature = "video") {
+            MovieFormat::Avi
+        } else {
+            MovieFormat::Png
+        }
+    }
+
+    /// Names accepted by [`MovieFormat::parse`].
+    pub const NAMES: &'static str = "avi, png or tiff";
+
+    /// `avi`, `png`, `tiff` (or `tif`).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "avi" => Some(MovieFormat::Avi),
+            "png" => Some(MovieFormat::Png),
+            "tiff" | "tif" => Some(MovieFormat::Tiff),
+            _ => None,
+        }
+    }
+
+    /// The file or directory this format writes inside a movie directory.
+    pub fn artefact(self) -> &'static str {
+        match self {
+            MovieFormat::Avi => MOVIE_FILE,
+            MovieFormat::Png | MovieFormat::Tiff => FRAMES_DIR,
+        }
+    }
+}
+
+/// An error writing a movie.
+#[derive(Debug, thiserror::Error)]
+pub enum MovieError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: cannot encode frame: {source}", path.display())]
+    Image {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+    #[error("{}: video: {message}", path.display())]
+    Video { path: PathBuf, message: String },
+    #[error("{0}")]
+    Unsupported(String),
+    #[error("frame of {got_w} × {got_h} px, expected {want_w} × {want_h} px")]
+    Size {
+        got_w: usize,
+        got_h: usize,
+        want_w: usize,
+        want_h: usize,
+    },
+}
+
+/// Something frames are written to, in order.
+pub trait FrameSink: Send {
+    /// Appends a frame (rows × columns, 8-bit grey, the size the sink was opened with).
+    fn write_frame(&mut self, frame: &Array2<u8>) -> Result<(), MovieError>;
+    /// Completes the file(s).
+    fn finish(self: Box<Self>) -> Result<(), MovieError>;
+}
+
+/// Opens a sink for `format` inside the movie directory `dir` (which must exist).
+pub fn create(
+    format: MovieFormat,
+    dir: &Path,
+    width: u32,
+    height: u32,
+    fps: f64,
+) -> Result<Box<dyn FrameSink>, MovieError> {
+    match format {
+        MovieFormat::Avi => open_avi(&dir.join(MOVIE_FILE), width, height, fps),
+        MovieFormat::Png | MovieFormat::Tiff => Ok(Box::new(FramesDirWriter::create(
+            &dir.join(FRAMES_DIR),
+            format,
+            width,
+            height,
+        )?)),
+    }
+}
+
+fn check_size(frame: &Array2<u8>, width: u32, height: u32) -> Result<&[u8], MovieError> {
+    let (h, w) = frame.dim();
+    let size_error = || MovieError::Size {
+        got_w: w,
+        got_h: h,
+        want_w: width as usize,
+        want_h: height as usize,
+    };
+    if (w, h) != (width as usize, height as usize) {
+        return Err(size_error());
+    }
+    frame.as_slice().ok_or_else(size_error)
+}
+
+/// Numbered PNG or TIFF frames in a directory: `000000.png`, `000001.png`, …
+pub struct FramesDirWriter {
+    dir: PathBuf,
+    format: MovieFormat,
+    width: u32,
+    height: u32,
+    next: u64,
+}
+
+impl FramesDirWriter {
+    /// Creates the directory (and its parents).
+    pub fn create(
+        dir: &Path,
+        format: MovieFormat,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, MovieError> {
+        if format == MovieFormat::Avi {
+            return Err(MovieError::Unsupported(
+                "a frames directory holds PNG or TIFF frames".into(),
+            ));
+        }
+        std::fs::create_dir_all(dir).map_err(|source| MovieError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        Ok(FramesDirWriter {
+            dir: dir.to_path_buf(),
+            format,
+            width,
+            height,
+            next: 0,
+        })
+    }
+
+    /// The path frame `index` is written to.
+    pub fn frame_path(&self, index: u64) -> PathBuf {
+        let ext = if self.format == MovieFormat::Tiff {
+            "tiff"
+        } else {
+            "png"
+        };
+        self.dir.join(format!("{index:06}.{ext}"))
+    }
+}
+
+impl FrameSink for FramesDirWriter {
+    fn write_frame(&mut self, frame: &Array2<u8>) -> Result<(), MovieError> {
+        use image::ImageEncoder;
+        let data = check_size(frame, self.width, self.height)?;
+        let path = self.frame_path(self.next);
+        let file = std::fs::File::create(&path).map_err(|source| MovieError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let out = std::io::BufWriter::new(file);
+        let (w, h, color) = (self.width, self.height, image::ExtendedColorType::L8);
+        let encoded = if self.format == MovieFormat::Tiff {
+            image::codecs::tiff::TiffEncoder::new(out).write_image(data, w, h, color)
+        } else {
+            image::codecs::png::PngEncoder::new_with_quality(
+                out,
+                image::codecs::png::CompressionType::Fast,
+                image::codecs::png::FilterType::Sub,
+            )
+            .write_image(data, w, h, color)
+        };
+        encoded.map_err(|source| MovieError::Image { path, source })?;
+        self.next += 1;
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<(), MovieError> {
+        Ok(())
+    }
+}
+
+#[cfg(not(feature = "video"))]
+fn open_avi(
+    path: &Path,
+    _width: u32,
+    _height: u32,
+    _fps: f64,
+) -> Result<Box<dyn FrameSink>, MovieError> {
+    Err(MovieError::Unsupported(format!(
+        "{}: this build has no video support (cargo feature `video`); write PNG or TIFF frames instead",
+        path.display()
+    )))
+}
+
+#[cfg(feature = "video")]
+fn open_avi(
+    path: &Path,
+    width: u32,
+    height: u32,
+    fps: f64,
+) -> Result<Box<dyn FrameSink>, MovieError> {
+    Ok(Box::new(AviWriter::create(path, width, height, fps)?))
+}
+
+/// Motion-JPEG AVI through OpenCV's own MJPEG encoder, JPEG quality 95. Frames are stored
+/// as colour JPEG (grey in all three channels): OpenCV's single-channel MJPEG output is not
+/// decoded by FFmpeg, which most readers (OpenCV's default backend included) use.
+#[cfg(feature = "video")]
+pub struct AviWriter {
+    path: PathBuf,
+    writer: opencv::videoio::VideoWriter,
+    bgr: opencv::core::Mat,
+    width: u32,
+    height: u32,
+}
+
+#[cfg(feature = "video")]
+impl AviWriter {
+    /// Opens `path` for writing.
+    pub fn create(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, MovieError> {
+        use opencv::prelude::*;
+        use opencv::videoio::{VideoWriter, CAP_OPENCV_MJPEG, VIDEOWRITER_PROP_QUALITY};
+        let video = |e: opencv::Error| MovieError::Video {
+            path: path.to_path_buf(),
+            message: e.message,
+        };
+        let size = opencv::core::Size::new(width as i32, height as i32);
+        let fourcc = VideoWriter::fourcc('M', 'J', 'P', 'G').map_err(video)?;
+        let mut writer = VideoWriter::new_with_backend(
+            path.as_os_str(),
+            CAP_OPENCV_MJPEG,
+            fourcc,
+            fps,
+            size,
+            true,
+        )
+        .map_err(video)?;
+        if !writer.is_opened().map_err(video)? {
+            return Err(MovieError::Video {
+                path: path.to_path_buf(),
+                message: "OpenCV could not open the file for writing".into(),
+            });
+        }
+        writer.set(VIDEOWRITER_PROP_QUALITY, 95.0).map_err(video)?;
+        Ok(AviWriter {
+            path: path.to_path_buf(),
+            writer,
+            bgr: opencv::core::Mat::default(),
+            width,
+            height,
+        })
+    }
+}
+
+#[cfg(feature = "video")]
+impl FrameSink for AviWriter {
+    fn write_frame(&mut self, frame: &Array2<u8>) -> Result<(), MovieError> {
+        use opencv::prelude::*;
+        let data = check_size(frame, self.width, self.height)?;
+        let video = |e: opencv::Error| MovieError::Video {
+            path: self.path.clone(),
+            message: e.message,
+        };
+        let grey =
+            opencv::core::Mat::new_rows_cols_with_data(self.height as i32, self.width as i32, data)
+                .map_err(video)?;
+        opencv::imgproc::cvt_color_def(&grey, &mut self.bgr, opencv::imgproc::COLOR_GRAY2BGR)
+            .map_err(video)?;
+        self.writer.write(&self.bgr).map_err(video)
+    }
+
+    fn finish(mut self: Box<Self>) -> Result<(), MovieError> {
+        use opencv::prelude::*;
+        let path = self.path.clone();
+        self.writer.release().map_err(|e| MovieError::Video {
+            path,
+            message: e.message,
+        })
+    }
+}

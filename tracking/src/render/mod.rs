@@ -1,0 +1,854 @@
+//! Renderer: spheres (world positions in metres, radii, velocities) → 8-bit camera frames,
+//! with what the camera saw of each sphere (projected centre, visible fraction).
+//!
+//! Method (see docs/rendering.md):
+//! - every pixel has one ray ([`crate::camera::Camera::pixel_ray`]); spheres are ray-cast
+//!   only inside their projected bounding box, so the cost is the beads' area, not
+//!   pixels × beads;
+//! - beads are composited front to back (sorted by depth along the view; exact for
+//!   non-overlapping spheres under parallel rays): each pixel keeps the light gathered so far
+//!   and the transmittance `T` left, a bead's coverage `α` (anti-aliased over a 1-px ramp of
+//!   its silhouette) adds `T·α·shade` and leaves `T·(1 − α)`; the bead's visible area is
+//!   `Σ T·α`;
+//! - motion blur: a bead moving more than `blur_step_px` during the exposure is sampled at
+//!   evenly spaced times across the exposure (centred on the frame time), coverage and
+//!   shade averaged per pixel;
+//! - the static scene (tube interior, walls, glare, illumination) and sensor noise are
+//!   applied per pixel at the end, then rounded to 8 bits;
+//! - the picture is cut into bands of rows rendered in parallel (rayon); all buffers live in
+//!   the [`Renderer`] and are reused, nothing is allocated per pixel.
+
+pub mod movie;
+mod optics;
+pub mod scene;
+pub mod shading;
+
+use crate::camera::{Camera, Polarity, Projection};
+use ndarray::Array2;
+use optics::{Optics, PixelRays};
+use rayon::prelude::*;
+use shading::{gaussian32, hash32, shade, SceneMaps};
+pub use shading::{Lighting, SceneStyle, Sensor};
+
+/// One sphere to draw (world frame, SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    /// Stable identifier (truth.csv's `particle`); also fixes the bead's reflectivity.
+    pub id: u64,
+    /// Centre (m) at the frame time.
+    pub center: [f64; 3],
+    /// Radius (m).
+    pub radius: f64,
+    /// Velocity (m/s), for motion blur over the exposure.
+    pub velocity: [f64; 3],
+}
+
+/// What the camera saw of one sphere.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SphereView {
+    /// Projected centre (px), NaN where the centre cannot be projected.
+    pub x_px: f64,
+    /// Projected centre (px), NaN where the centre cannot be projected.
+    pub y_px: f64,
+    /// The projected centre lies inside the picture.
+    pub in_picture: bool,
+    /// Fraction (0–1) of the bead's projected area seen in the picture: not hidden by nearer
+    /// beads, not outside the picture and (with refraction) not outside the tube's clear
+    /// aperture.
+    pub visible_fraction: f64,
+    /// Visible area (px², coverage-weighted).
+    pub visible_area_px: f64,
+}
+
+/// Everything about the look of the frames besides the camera.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSettings {
+    /// Bead lighting.
+    pub lighting: Lighting,
+    /// Tube, walls and background.
+    pub scene: SceneStyle,
+    /// Sensor noise.
+    pub sensor: Sensor,
+    /// Blur beads over the camera's exposure.
+    pub motion_blur: bool,
+    /// Largest displacement (px) between two blur samples of a bead.
+    pub blur_step_px: f64,
+    /// Most blur samples per bead.
+    pub max_blur_samples: u32,
+}
+
+impl RenderSettings {
+    /// The experiment's look for a bead polarity: front-lit bright beads on a dark tube, or
+    /// backlit dark beads on a light one; noise and motion blur on.
+    pub fn for_polarity(p: Polarity) -> Self {
+        RenderSettings {
+            lighting: Lighting::for_polarity(p),
+            scene: SceneStyle::for_polarity(p),
+            sensor: Sensor::default(),
+            motion_blur: true,
+            blur_step_px: 1.0,
+            max_blur_samples: 32,
+        }
+    }
+
+    /// The look that goes with a camera (its `polarity`).
+    pub fn for_camera(cam: &Camera) -> Self {
+        Self::for_polarity(cam.polarity)
+    }
+}
+
+/// A sphere made ready for one frame.
+#[derive(Debug, Clone, Copy)]
+struct Prepared {
+    index: u32,
+    /// Centre at the first blur sample.
+    first: [f64; 3],
+    /// Centre displacement from one blur sample to the next.
+    step: [f64; 3],
+    samples: u32,
+    r2: f64,
+    inv_r: f64,
+    /// Coverage α = 0.5 + (r² − ρ²)·ramp: a 1-px ramp across the silhouette.
+    ramp: f64,
+    /// Blinn half-vector of the key light and the view.
+    half: [f64; 3],
+    albedo: f64,
+    col0: usize,
+    col1: usize,
+    row0: usize,
+    row1: usize,
+    /// The bounding box was cut by the picture's edges.
+    clipped: bool,
+    /// Analytic projected area (px²).
+    area_px: f64,
+    depth: f64,
+    /// Pixel-space disc for the orthographic path: first blur sample's centre (px), step
+    /// between samples (px), radius (px).
+    u_first: f64,
+    v_first: f64,
+    u_step: f64,
+    v_step: f64,
+    r_px: f64,
+}
+
+/// Coverage of one sphere within one band.
+#[derive(Debug, Clone, Copy)]
+struct Coverage {
+    sphere: u32,
+    total: f64,
+    visible: f64,
+    missing: bool,
+}
+
+/// Rows per parallel band.
+const BAND_ROWS: usize = 8;
+/// Below this transmittance a bead is hidden: its coverage is counted, its shade skipped.
+const HIDDEN_T: f32 = 1.0 / 1024.0;
+
+/// Renders frames for one camera. Build once, render many frames.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    camera: Camera,
+    settings: RenderSettings,
+    optics: Optics,
+    maps: SceneMaps,
+    key: [f64; 3],
+    flat: FlatLight,
+    light: Vec<f32>,
+    through: Vec<f32>,
+    prepared: Vec<Prepared>,
+    bands: Vec<Vec<u32>>,
+    scratch: Vec<BandScratch>,
+}
+
+/// Per-band working memory, reused from frame to frame.
+#[derive(Debug, Clone, Default)]
+struct BandScratch {
+    coverage: Vec<Coverage>,
+    /// Per-column sums of coverage and premultiplied shade over a bead's blur samples, in
+    /// lanes of [`LANES`] columns.
+    alpha: Vec<[f32; LANES]>,
+    lit: Vec<[f32; LANES]>,
+}
+
+impl Renderer {
+    /// A renderer for a (validated) camera.
+    pub fn new(camera: &Camera, settings: RenderSettings) -> Result<Self, String> {
+        camera.validate()?;
+        if !(settings.blur_step_px.is_finite() && settings.blur_step_px > 0.0) {
+            return Err(format!(
+                "blur_step_px must be a positive number of pixels, got {}",
+                settings.blur_step_px
+            ));
+        }
+        let (w, h) = (camera.width_px as usize, camera.height_px as usize);
+        let n_bands = h.div_ceil(BAND_ROWS);
+        let key = settings.lighting.key_unit();
+        Ok(Renderer {
+            optics: Optics::new(camera),
+            maps: SceneMaps::new(camera, &settings.scene),
+            flat: FlatLight::new(camera, key),
+            key,
+            camera: camera.clone(),
+            settings,
+            // Kept cleared between frames by `develop`.
+            light: vec![0.0; w * h],
+            through: vec![1.0; w * h],
+            prepared: Vec::new(),
+            bands: vec![Vec::new(); n_bands],
+            scratch: vec![BandScratch::default(); n_bands],
+        })
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// The look.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// A new frame buffer of the camera's size (rows × columns).
+    pub fn blank_frame(&self) -> Array2<u8> {
+        Array2::zeros((
+            self.camera.height_px as usize,
+            self.camera.width_px as usize,
+        ))
+    }
+
+    /// Renders one frame into `image` (resized to height × width if needed) and fills `views`
+    /// with one entry per input sphere, in input order. `frame` numbers the noise.
+    pub fn render(
+        &mut self,
+        spheres: &[Sphere],
+        frame: u64,
+        image: &mut Array2<u8>,
+        views: &mut Vec<SphereView>,
+    ) {
+        let (w, h) = (
+            self.camera.width_px as usize,
+            self.camera.height_px as usize,
+        );
+        if image.dim() != (h, w) || !image.is_standard_layout() {
+            *image = self.blank_frame();
+        }
+        views.clear();
+        views.extend(spheres.iter().map(|_| SphereView::default()));
+        self.prepare(spheres, views);
+        let Some(pixels) = image.as_slice_mut() else {
+            return;
+        };
+        let ctx = BandContext {
+            lighting: &self.settings.lighting,
+            sensor: &self.settings.sensor,
+            noise_key: self.settings.sensor.frame_key(frame),
+            maps: &self.maps,
+            spheres: &self.prepared,
+            key: self.key,
+            flat: &self.flat,
+            width: w,
+        };
+        let band_len = BAND_ROWS * w;
+        let jobs = pixels
+            .par_chunks_mut(band_len)
+            .zip(self.light.par_chunks_mut(band_len))
+            .zip(self.through.par_chunks_mut(band_len))
+            .zip(self.bands.par_iter())
+            .zip(self.scratch.par_iter_mut())
+            .enumerate();
+        match &self.optics {
+            Optics::Orthographic => jobs.for_each(|(b, ((((px, l), t), list), scratch))| {
+                ctx.band_flat(b * BAND_ROWS, px, l, t, list, scratch)
+            }),
+            Optics::Pinhole(o) => jobs.for_each(|(b, ((((px, l), t), list), cov))| {
+                ctx.band(o, b * BAND_ROWS, px, l, t, list, &mut cov.coverage)
+            }),
+            Optics::Table(o) => jobs.for_each(|(b, ((((px, l), t), list), cov))| {
+                ctx.band(o, b * BAND_ROWS, px, l, t, list, &mut cov.coverage)
+            }),
+        }
+        self.finish_views(views);
+    }
+
+    /// Projects, bounds, sorts and bins the spheres.
+    fn prepare(&mut self, spheres: &[Sphere], views: &mut [SphereView]) {
+        let cam = &self.camera;
+        let (w, h) = (cam.width_px as usize, cam.height_px as usize);
+        let exposure = if self.settings.motion_blur {
+            cam.exposure_s
+        } else {
+            0.0
+        };
+        let refracting = cam.refraction.is_some();
+        let (widen, pad) = match (refracting, cam.projection) {
+            (true, _) => (1.3, 2.0),
+            (false, Projection::Perspective) => (1.1, 1.5),
+            (false, Projection::Orthographic) => (1.0, 1.5),
+        };
+        let eye = cam.pinhole_m();
+        self.prepared.clear();
+        for (i, (s, view)) in spheres.iter().zip(views.iter_mut()).enumerate() {
+            let c = s.center;
+            let Some(((u, v), j)) = cam.project_with_jacobian(c) else {
+                view.x_px = f64::NAN;
+                view.y_px = f64::NAN;
+                continue;
+            };
+            view.x_px = u;
+            view.y_px = v;
+            view.in_picture =
+                (-0.5..w as f64 - 0.5).contains(&u) && (-0.5..h as f64 - 0.5).contains(&v);
+            let r = s.radius;
+            if !(r > 0.0 && r.is_finite() && c.iter().all(|x| x.is_finite())) {
+                continue;
+            }
+            let det = (j[0][0] * j[1][1] - j[0][1] * j[1][0]).abs();
+            let k = det.sqrt();
+            // Image displacement over the exposure and the number of blur samples.
+            let vel = if s.velocity.iter().all(|x| x.is_finite()) {
+                s.velocity
+            } else {
+                [0.0; 3]
+            };
+            let du = (j[0][0] * vel[0] + j[0][1] * vel[2]) * exposure;
+            let dv = (j[1][0] * vel[0] + j[1][1] * vel[2]) * exposure;
+            let travel = du.hypot(dv) + (vel[1] * exposure).abs() * k;
+            let samples = ((travel / self.settings.blur_step_px).ceil() as u32)
+                .clamp(1, self.settings.max_blur_samples.max(1));
+            let half_u = widen * r * j[0][0].hypot(j[0][1]) + pad;
+            let half_v = widen * r * j[1][0].hypot(j[1][1]) + pad;
+            let (u_lo, u_hi) = (u - 0.5 * du.abs() - half_u, u + 0.5 * du.abs() + half_u);
+            let (v_lo, v_hi) = (v - 0.5 * dv.abs() - half_v, v + 0.5 * dv.abs() + half_v);
+            if u_hi < 0.0 || v_hi < 0.0 || u_lo > (w - 1) as f64 || v_lo > (h - 1) as f64 {
+                continue;
+            }
+            let clipped =
+                u_lo < 0.0 || v_lo < 0.0 || u_hi > (w - 1) as f64 || v_hi > (h - 1) as f64;
+            let clamp_px = |x: f64, n: usize| x.clamp(0.0, (n - 1) as f64) as usize;
+            let (t0, dt) = if samples > 1 {
+                (
+                    -0.5 * exposure * (1.0 - 1.0 / f64::from(samples)),
+                    exposure / f64::from(samples),
+                )
+            } else {
+                (0.0, 0.0)
+            };
+            let view_dir = match (refracting, cam.projection) {
+                (false, Projection::Perspective) => {
+                    let e = [eye[0] - c[0], eye[1] - c[1], eye[2] - c[2]];
+                    let n = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+                    [e[0] / n, e[1] / n, e[2] / n]
+                }
+                _ => [0.0, -1.0, 0.0],
+            };
+            let hv = [
+                self.key[0] + view_dir[0],
+                self.key[1] + view_dir[1],
+                self.key[2] + view_dir[2],
+            ];
+            let hn = (hv[0] * hv[0] + hv[1] * hv[1] + hv[2] * hv[2])
+                .sqrt()
+                .max(1e-12);
+            let depth = match (refracting, cam.projection) {
+                (false, Projection::Perspective) => {
+                    let e = [c[0] - eye[0], c[1] - eye[1], c[2] - eye[2]];
+                    (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+                }
+                _ => c[1],
+            };
+            self.prepared.push(Prepared {
+                index: i as u32,
+                first: [c[0] + vel[0] * t0, c[1] + vel[1] * t0, c[2] + vel[2] * t0],
+                step: [vel[0] * dt, vel[1] * dt, vel[2] * dt],
+                samples,
+                r2: r * r,
+                inv_r: 1.0 / r,
+                ramp: k / (2.0 * r),
+                half: [hv[0] / hn, hv[1] / hn, hv[2] / hn],
+                albedo: self.settings.lighting.albedo(s.id),
+                col0: clamp_px(u_lo.floor(), w),
+                col1: clamp_px(u_hi.ceil(), w),
+                row0: clamp_px(v_lo.floor(), h),
+                row1: clamp_px(v_hi.ceil(), h),
+                clipped,
+                area_px: std::f64::consts::PI * r * r * det,
+                depth,
+                u_first: u + du * t0 / exposure.max(f64::MIN_POSITIVE),
+                v_first: v + dv * t0 / exposure.max(f64::MIN_POSITIVE),
+                u_step: du / f64::from(samples),
+                v_step: dv / f64::from(samples),
+                r_px: r * k,
+            });
+        }
+        self.prepared.sort_by(|a, b| a.depth.total_cmp(&b.depth));
+        for band in &mut self.bands {
+            band.clear();
+        }
+        for (pi, p) in self.prepared.iter().enumerate() {
+            for b in p.row0 / BAND_ROWS..=p.row1 / BAND_ROWS {
+                self.bands[b].push(pi as u32);
+            }
+        }
+    }
+
+    /// Turns the per-band coverage into visible fractions.
+    fn finish_views(&mut self, views: &mut [SphereView]) {
+        let mut sums = vec![(0.0f64, 0.0f64, false); self.prepared.len()];
+        for band in &self.scratch {
+            for c in &band.coverage {
+                let s = &mut sums[c.sphere as usize];
+                s.0 += c.total;
+                s.1 += c.visible;
+                s.2 |= c.missing;
+            }
+        }
+        for (p, (total, visible, missing)) in self.prepared.iter().zip(sums) {
+            let whole = if p.clipped || missing {
+                p.area_px
+            } else {
+                total
+            };
+            let view = &mut views[p.index as usize];
+            view.visible_area_px = visible;
+            view.visible_fraction = if whole > 0.0 {
+                (visible / whole).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+/// Lighting in the picture's pixel axes, for the orthographic path: with the pixel offset
+/// (Δc, Δr) from a bead's centre and the surface height h (px, toward the camera), the unit
+/// normal is (Δc·ĉ + Δr·r̂ − h·ŷ)/R, so n·L = (Δc·cL + Δr·rL − h·yL)/R.
+#[derive(Debug, Clone, Copy)]
+struct FlatLight {
+    key: [f32; 3],
+    half: [f32; 3],
+}
+
+impl FlatLight {
+    fn new(cam: &Camera, key: [f64; 3]) -> Self {
+        let o = cam.midplane_point(0.0, 0.0);
+        let unit = |p: [f64; 3]| {
+            let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            [d[0] / n, d[1] / n, d[2] / n]
+        };
+        let (c, r) = (
+            unit(cam.midplane_point(1.0, 0.0)),
+            unit(cam.midplane_point(0.0, 1.0)),
+        );
+        let h = [key[0], key[1] - 1.0, key[2]];
+        let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt().max(1e-12);
+        let h = [h[0] / hn, h[1] / hn, h[2] / hn];
+        let along = |v: [f64; 3]| {
+            [
+                (v[0] * c[0] + v[1] * c[1] + v[2] * c[2]) as f32,
+                (v[0] * r[0] + v[1] * r[1] + v[2] * r[2]) as f32,
+                v[1] as f32,
+            ]
+        };
+        FlatLight {
+            key: along(key),
+            half: along(h),
+        }
+    }
+}
+
+/// Read-only state shared by the bands of one frame.
+struct BandContext<'a> {
+    lighting: &'a Lighting,
+    sensor: &'a Sensor,
+    noise_key: u64,
+    maps: &'a SceneMaps,
+    spheres: &'a [Prepared],
+    key: [f64; 3],
+    flat: &'a FlatLight,
+    width: usize,
+}
+
+/// Adds a bead's coverage `alpha` and premultiplied shade `lit` behind what a pixel holds.
+#[inline(always)]
+fn composite(light: &mut f32, through: &mut f32, alpha: f64, lit: f64, cov: &mut Coverage) {
+    let t = *through;
+    cov.total += alpha;
+    cov.visible += f64::from(t) * alpha;
+    *light += t * lit as f32;
+    *through = t * (1.0 - alpha as f32);
+}
+
+impl BandContext<'_> {
+    /// Renders the band of rows starting at `row0` by casting each pixel's ray at the beads
+    /// whose bounding box covers it (perspective, refraction).
+    #[allow(clippy::too_many_arguments)]
+    fn band<R: PixelRays>(
+        &self,
+        rays: &R,
+        row0: usize,
+        pixels: &mut [u8],
+        light: &mut [f32],
+        through: &mut [f32],
+        list: &[u32],
+        coverage: &mut Vec<Coverage>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { self.band_avx2(rays, row0, pixels, light, through, list, coverage) };
+        }
+        self.band_body(rays, row0, pixels, light, through, list, coverage)
+    }
+
+    /// [`BandContext::band`] compiled for AVX2 (the same IEEE arithmetic, wider lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn band_avx2<R: PixelRays>(
+        &self,
+        rays: &R,
+        row0: usize,
+        pixels: &mut [u8],
+        light: &mut [f32],
+        through: &mut [f32],
+        list: &[u32],
+        coverage: &mut Vec<Coverage>,
+    ) {
+        self.band_body(rays, row0, pixels, light, through, list, coverage)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn band_body<R: PixelRays>(
+        &self,
+        rays: &R,
+        row0: usize,
+        pixels: &mut [u8],
+        light: &mut [f32],
+        through: &mut [f32],
+        list: &[u32],
+        coverage: &mut Vec<Coverage>,
+    ) {
+        let w = self.width;
+        let rows = pixels.len() / w;
+        coverage.clear();
+        for &si in list {
+            let s = &self.spheres[si as usize];
+            let mut cov = Coverage::new(si);
+            for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
+                let base = (row - row0) * w;
+                for col in s.col0..=s.col1 {
+                    let Some((o, d)) = rays.ray(col, row) else {
+                        cov.missing = true;
+                        continue;
+                    };
+                    let i = base + col;
+                    let (alpha, lit) = self.sample_ray(s, o, d, through[i] > HIDDEN_T);
+                    if alpha > 0.0 {
+                        composite(&mut light[i], &mut through[i], alpha, lit, &mut cov);
+                    }
+                }
+            }
+            coverage.push(cov);
+        }
+        self.develop(row0, pixels, light, through);
+    }
+
+    /// Renders the band of rows starting at `row0` for parallel rays: each bead is a disc in
+    /// pixel space, visited row by row over the columns its (blurred) disc can cover, with
+    /// branch-free row kernels the compiler vectorises.
+    fn band_flat(
+        &self,
+        row0: usize,
+        pixels: &mut [u8],
+        light: &mut [f32],
+        through: &mut [f32],
+        list: &[u32],
+        scratch: &mut BandScratch,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { self.band_flat_avx2(row0, pixels, light, through, list, scratch) };
+        }
+        self.band_flat_body(row0, pixels, light, through, list, scratch)
+    }
+
+    /// [`BandContext::band_flat`] compiled for AVX2 (the same IEEE arithmetic, 8 lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn band_flat_avx2(
+        &self,
+        row0: usize,
+        pixels: &mut [u8],
+        light: &mut [f32],
+        through: &mut [f32],
+        list: &[u32],
+        scratch: &mut BandScratch,
+    ) {
+        self.band_flat_body(row0, pixels, light, through, list, scratch)
+    }
+
+    #[inline(always)]
+    fn band_flat_body(
+        &self,
+        row0: usize,
+        pixels: &mut [u8],
+        light: &mut [f32],
+        through: &mut [f32],
+        list: &[u32],
+        scratch: &mut BandScratch,
+    ) {
+        let w = self.width;
+        let rows = pixels.len() / w;
+        scratch.coverage.clear();
+        scratch.alpha.resize(w.div_ceil(LANES), [0.0; LANES]);
+        scratch.lit.resize(w.div_ceil(LANES), [0.0; LANES]);
+        let sharp = self.lighting.sharpness.min(MAX_SHARPNESS);
+        for &si in list {
+            let s = &self.spheres[si as usize];
+            let mut cov = Coverage::new(si);
+            let params = FlatBead::new(self.lighting, self.flat, s);
+            // Coverage > 0 where ρ² < R² + R.
+            let reach2 = s.r_px * s.r_px + s.r_px;
+            let last = f64::from(s.samples - 1);
+            let (u_a, u_b) = (s.u_first, s.u_first + last * s.u_step);
+            let (v_a, v_b) = (s.v_first, s.v_first + last * s.v_step);
+            let (u_lo, u_hi) = (u_a.min(u_b), u_a.max(u_b));
+            let (v_lo, v_hi) = (v_a.min(v_b), v_a.max(v_b));
+            let inv_samples = 1.0 / s.samples as f32;
+            for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
+                let y = row as f64;
+                let gap = (v_lo - y).max(y - v_hi).max(0.0);
+                if gap * gap >= reach2 {
+                    continue;
+                }
+                let half = (reach2 - gap * gap).sqrt();
+                let c_lo = ((u_lo - half).ceil().max(s.col0 as f64)) as usize;
+                let c_hi = ((u_hi + half).floor().min(s.col1 as f64)) as usize;
+                if c_lo > c_hi {
+                    continue;
+                }
+                let n = c_hi - c_lo + 1;
+                let chunks = n.div_ceil(LANES);
+                let (a_acc, l_acc) = (&mut scratch.alpha[..chunks], &mut scratch.lit[..chunks]);
+                a_acc.fill([0.0; LANES]);
+                l_acc.fill([0.0; LANES]);
+                for k in 0..s.samples {
+                    let k = f64::from(k);
+                    let x0 = (c_lo as f64 - s.u_first - k * s.u_step) as f32;
+                    let dy = (y - s.v_first - k * s.v_step) as f32;
+                    match sharp {
+                        0 => bead_row::<0>(&params, x0, dy, a_acc, l_acc),
+                        1 => bead_row::<1>(&params, x0, dy, a_acc, l_acc),
+                        2 => bead_row::<2>(&params, x0, dy, a_acc, l_acc),
+                        3 => bead_row::<3>(&params, x0, dy, a_acc, l_acc),
+                        4 => bead_row::<4>(&params, x0, dy, a_acc, l_acc),
+                        5 => bead_row::<5>(&params, x0, dy, a_acc, l_acc),
+                        6 => bead_row::<6>(&params, x0, dy, a_acc, l_acc),
+                        7 => bead_row::<7>(&params, x0, dy, a_acc, l_acc),
+                        _ => bead_row::<MAX_SHARPNESS>(&params, x0, dy, a_acc, l_acc),
+                    }
+                }
+                let base = (row - row0) * w + c_lo;
+                let (total, visible) = composite_row(
+                    &mut a_acc.as_flattened_mut()[..n],
+                    &mut l_acc.as_flattened_mut()[..n],
+                    inv_samples,
+                    &mut light[base..base + n],
+                    &mut through[base..base + n],
+                );
+                cov.total += f64::from(total);
+                cov.visible += f64::from(visible);
+            }
+            scratch.coverage.push(cov);
+        }
+        self.develop(row0, pixels, light, through);
+    }
+
+    /// Coverage α and premultiplied shade α·L of a bead on one ray, averaged over its blur
+    /// samples (general path).
+    #[inline(always)]
+    fn sample_ray(&self, s: &Prepared, o: [f64; 3], d: [f64; 3], lit: bool) -> (f64, f64) {
+        let mut c = s.first;
+        let (mut a_sum, mut l_sum) = (0.0, 0.0);
+        for _ in 0..s.samples {
+            let oc = [c[0] - o[0], c[1] - o[1], c[2] - o[2]];
+            let b = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
+            let perp = [oc[0] - b * d[0], oc[1] - b * d[1], oc[2] - b * d[2]];
+            let rho2 = perp[0] * perp[0] + perp[1] * perp[1] + perp[2] * perp[2];
+            let a = 0.5 + (s.r2 - rho2) * s.ramp;
+            if a > 0.0 {
+                let a = a.min(1.0);
+                a_sum += a;
+                if lit {
+                    let hgt = (s.r2 - rho2).max(0.0).sqrt();
+                    let n = [
+                        -(perp[0] + hgt * d[0]) * s.inv_r,
+                        -(perp[1] + hgt * d[1]) * s.inv_r,
+                        -(perp[2] + hgt * d[2]) * s.inv_r,
+                    ];
+                    let ndl = n[0] * self.key[0] + n[1] * self.key[1] + n[2] * self.key[2];
+                    let ndh = n[0] * s.half[0] + n[1] * s.half[1] + n[2] * s.half[2];
+                    l_sum += a * shade(self.lighting, s.albedo, ndl, ndh, hgt * s.inv_r);
+                }
+            }
+            c = [c[0] + s.step[0], c[1] + s.step[1], c[2] + s.step[2]];
+        }
+        let inv = 1.0 / f64::from(s.samples);
+        (a_sum * inv, l_sum * inv)
+    }
+
+    /// Static scene, noise and 8-bit rounding for the band's pixels; leaves the band's light
+    /// and transmittance buffers cleared for the next frame.
+    #[inline(always)]
+    fn develop(&self, row0: usize, pixels: &mut [u8], light: &mut [f32], through: &mut [f32]) {
+        let first = row0 * self.width;
+        let n = pixels.len();
+        let gain = &self.maps.gain[first..first + n];
+        let bg = &self.maps.background[first..first + n];
+        let glare = &self.maps.glare[first..first + n];
+        let noisy = self.sensor.enabled;
+        let read2 = (self.sensor.read_noise_dn * self.sensor.read_noise_dn) as f32;
+        let shot = self.sensor.shot_noise as f32;
+        let key = self.noise_key as u32 ^ (self.noise_key >> 32) as u32;
+        for i in 0..n {
+            let mut v = gain[i] * light[i] + through[i] * bg[i] + glare[i];
+            light[i] = 0.0;
+            through[i] = 1.0;
+            if noisy {
+                let h = hash32(key.wrapping_add((first + i) as u32));
+                v += (read2 + shot * v.max(0.0)).sqrt() * gaussian32(h);
+            }
+            // Through i32: a conversion the compiler vectorises (the value is in 0..=255).
+            pixels[i] = (v + 0.5).clamp(0.0, 255.0) as i32 as u8;
+        }
+    }
+}
+
+/// Highest highlight sharpness (exponent 2^8 = 256) the renderer distinguishes.
+const MAX_SHARPNESS: u32 = 8;
+
+/// One bead's constants for the orthographic row kernel (pixel units, `f32`).
+struct FlatBead {
+    r2: f32,
+    inv_r: f32,
+    inv_2r: f32,
+    key: [f32; 3],
+    half: [f32; 3],
+    ambient: f32,
+    diffuse: f32,
+    specular: f32,
+    rim: f32,
+}
+
+impl FlatBead {
+    fn new(l: &Lighting, flat: &FlatLight, s: &Prepared) -> Self {
+        let r = s.r_px as f32;
+        let albedo = s.albedo as f32;
+        FlatBead {
+            r2: r * r,
+            inv_r: 1.0 / r,
+            inv_2r: 0.5 / r,
+            key: flat.key,
+            half: flat.half,
+            ambient: albedo * l.ambient as f32,
+            diffuse: albedo * l.diffuse as f32,
+            specular: albedo * l.specular as f32,
+            rim: l.rim as f32,
+        }
+    }
+}
+
+/// Columns per SIMD lane group of the row kernel.
+const LANES: usize = 8;
+
+/// Adds one blur sample of a bead to a row: at column offset `x0 + j` and row offset `dy`
+/// (px) from the sample's centre, coverage α to `a_acc[j]` and α·shade to `l_acc[j]`
+/// (the shading of [`shade`], in `f32`, highlight exponent 2^SHARP). Works on whole lane
+/// groups; columns past the row's end are computed and ignored.
+#[inline(always)]
+fn bead_row<const SHARP: u32>(
+    p: &FlatBead,
+    x0: f32,
+    dy: f32,
+    a_acc: &mut [[f32; LANES]],
+    l_acc: &mut [[f32; LANES]],
+) {
+    let y_key = dy * p.key[1];
+    let y_half = dy * p.half[1];
+    let dy2 = dy * dy;
+    let a_acc = a_acc.as_flattened_mut();
+    let l_acc = l_acc.as_flattened_mut();
+    let n = a_acc.len().min(l_acc.len());
+    let (a_acc, l_acc) = (&mut a_acc[..n], &mut l_acc[..n]);
+    for j in 0..n {
+        let x = x0 + j as f32;
+        let left = p.r2 - (x * x + dy2);
+        let a = (0.5 + left * p.inv_2r).clamp(0.0, 1.0);
+        let hgt = left.max(0.0).sqrt();
+        let ndl = ((x * p.key[0] + y_key - hgt * p.key[2]) * p.inv_r).max(0.0);
+        let ndh = ((x * p.half[0] + y_half - hgt * p.half[2]) * p.inv_r).max(0.0);
+        let spec = ndh.powi(1 << SHARP);
+        let ndv = hgt * p.inv_r;
+        let g = (1.0 - 2.0 * ndv * ndv).max(0.0);
+        let g2 = g * g;
+        let shade = p.ambient + p.diffuse * ndl + p.specular * spec + p.rim * g2 * g2;
+        a_acc[j] += a;
+        l_acc[j] += a * shade;
+    }
+}
+
+/// Composites a row of averaged bead samples behind what the pixels hold; returns the sums
+/// of coverage α and of visible coverage T·α (the accumulators are overwritten with them).
+#[inline(always)]
+fn composite_row(
+    a_acc: &mut [f32],
+    l_acc: &mut [f32],
+    inv_samples: f32,
+    light: &mut [f32],
+    through: &mut [f32],
+) -> (f32, f32) {
+    for (((a, l), li), ti) in a_acc
+        .iter_mut()
+        .zip(l_acc.iter_mut())
+        .zip(light.iter_mut())
+        .zip(through.iter_mut())
+    {
+        let t = *ti;
+        let alpha = *a * inv_samples;
+        let seen = t * alpha;
+        *li += t * *l * inv_samples;
+        *ti = t - seen;
+        *a = alpha;
+        *l = seen;
+    }
+    (lane_sum(a_acc), lane_sum(l_acc))
+}
+
+/// Sum of a slice with four interleaved accumulators.
+#[inline(always)]
+fn lane_sum(x: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 4];
+    let mut chunks = x.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k];
+        }
+    }
+    acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
+}
+
+impl Coverage {
+    fn new(sphere: u32) -> Self {
+        Coverage {
+            sphere,
+            total: 0.0,
+            visible: 0.0,
+            missing: false,
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! Depth order and visible fractions: nearer beads hide farther ones.
+
+use fluidbed_tracking::camera::{Camera, Projection, Refraction};
+use fluidbed_tracking::render::{RenderSettings, Renderer, Sensor, Sphere, SphereView};
+
+const R: f64 = 2.4e-3;
+
+fn cameras() -> Vec<Camera> {
+    vec![
+        Camera::high_speed(),
+        Camera {
+            projection: Projection::Perspective,
+            ..Camera::high_speed()
+        },
+        Camera {
+            refraction: Some(Refraction::default()),
+            ..Camera::high_speed()
+        },
+    ]
+}
+
+fn views(cam: &Camera, spheres: &[Sphere]) -> Vec<SphereView> {
+    let settings = RenderSettings {
+        sensor: Sensor::noiseless(),
+        ..RenderSettings::for_camera(cam)
+    };
+    let mut r = Renderer::new(cam, settings).unwrap();
+    let mut img = r.blank_frame();
+    let mut v = Vec::new();
+    r.render(spheres, 0, &mut img, &mut v);
+    v
+}
+
+fn sphere(id: u64, center: [f64; 3]) -> Sphere {
+    Sphere {
+        id,
+        center,
+        radius: R,
+        velocity: [0.0; 3],
+    }
+}
+
+#[test]
+fn a_lone_bead_is_fully_visible() {
+    // Tolerance: visible fraction ≥ 0.99; visible area within 2 % of π R² (orthographic).
+    for cam in cameras() {
+        let v = views(&cam, &[sphere(0, [0.002, 0.001, 0.1])]);
+        assert!(v[0].in_picture);
+        assert!(
+            v[0].visible_fraction > 0.99,
+            "{:?}: {:?}",
+            cam.projection,
+            v[0]
+        );
+    }
+    let cam = Camera::high_speed();
+    let v = views(&cam, &[sphere(0, [0.002, 0.001, 0.1])]);
+    let want = std::f64::consts::PI * (1e3 * R * cam.px_per_mm).powi(2);
+    assert!(
+        (v[0].visible_area_px / want - 1.0).abs() < 0.02,
+        "{:?}",
+        v[0]
+    );
+}
+
+#[test]
+fn a_bead_hidden_behind_another_is_mostly_invisible() {
+    // Tolerance: the hidden bead's visible fraction < 0.5 (issue 5); here it is ~0, and the
+    // front bead stays ≥ 0.99 whatever the input order. The back bead sits 7 mm further
+    // along the line of sight through the front bead's centre.
+    for cam in cameras() {
+        for order in [false, true] {
+            let c = [0.001, -0.004, 0.12];
+            let (u, v) = cam.project(c).unwrap();
+            let ray = cam.pixel_ray(u, v).unwrap();
+            let t = (0..3)
+                .map(|k| (c[k] - ray.origin[k]) * ray.direction[k])
+                .sum::<f64>();
+            let front = sphere(1, c);
+            let back = sphere(2, ray.at(t + 0.007));
+            let list = if order { [back, front] } else { [front, back] };
+            let v = views(&cam, &list);
+            let (vf, vb) = if order { (v[1], v[0]) } else { (v[0], v[1]) };
+            assert!(
+                vb.visible_fraction < 0.05,
+                "{:?}: back {vb:?}",
+                cam.projection
+            );
+            assert!(
+                vf.visible_fraction > 0.99,
+                "{:?}: front {vf:?}",
+                cam.projection
+            );
+        }
+    }
+}
+
+#[test]
+fn a_half_covered_bead_is_partly_visible() {
+    // Offset by one radius along the axis: the covered part of the back disc is the lens
+    // of two discs at distance R, 1 − (2π/3 − √3/2)/π ≈ 0.61 of it stays visible
+    // (tolerance 0.05); always below 1 and above the hidden case.
+    let want = 1.0 - (2.0 * std::f64::consts::PI / 3.0 - 3f64.sqrt() / 2.0) / std::f64::consts::PI;
+    let cam = Camera::high_speed();
+    let v = views(
+        &cam,
+        &[
+            sphere(1, [0.0, -0.004, 0.12]),
+            sphere(2, [0.0, 0.003, 0.12 + R]),
+        ],
+    );
+    assert!(
+        (v[1].visible_fraction - want).abs() < 0.05,
+        "{:?} vs {want}",
+        v[1]
+    );
+    assert!(v[0].visible_fraction > 0.99);
+}
+
+#[test]
+fn a_bead_on_the_picture_edge_is_half_visible() {
+    // Centre on the first column: about half of the disc is in the picture (tolerance 0.05).
+    let cam = Camera::high_speed();
+    let (a, _) = cam.image_to_tube(0.0, 100.0);
+    let v = views(&cam, &[sphere(0, [0.0, 0.0, 1e-3 * a])]);
+    assert!(v[0].in_picture, "{:?}", v[0]);
+    assert!((v[0].visible_fraction - 0.5).abs() < 0.05, "{:?}", v[0]);
+    // Outside the picture: no truth, nothing seen.
+    let v = views(&cam, &[sphere(0, [0.0, 0.0, 0.5])]);
+    assert!(!v[0].in_picture && v[0].visible_fraction == 0.0);
+}
