@@ -3,6 +3,7 @@
 
 mod camera;
 mod error;
+mod render;
 
 use clap::{Parser, Subcommand};
 
@@ -21,12 +22,15 @@ struct Cli {
 enum Command {
     /// Print a camera preset as camera.toml.
     Camera(camera::CameraArgs),
+    /// Film a run's spheres with a virtual camera: movie, camera.toml and truth.csv.
+    Render(render::RenderArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Camera(a) => camera::run(a),
+        Command::Render(a) => render::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");
