@@ -129,6 +129,29 @@ struct Prepared {
     u_step: f64,
     v_step: f64,
     r_px: f64,
+    /// Half extents (px) of the bead's image around one blur sample's centre, margins
+    /// included (general path).
+    half_u: f64,
+    half_v: f64,
+}
+
+impl Prepared {
+    /// The columns of row `y` the bead's image can reach: the blur samples' centres swept
+    /// by an axis-aligned ellipse of semi-axes (`half_u`, `half_v`) px, inside the box.
+    #[inline(always)]
+    fn span(&self, y: f64, half_u: f64, half_v: f64) -> Option<(usize, usize)> {
+        let last = f64::from(self.samples - 1);
+        let (u_a, u_b) = (self.u_first, self.u_first + last * self.u_step);
+        let (v_a, v_b) = (self.v_first, self.v_first + last * self.v_step);
+        let gap = (v_a.min(v_b) - y).max(y - v_a.max(v_b)).max(0.0);
+        if gap >= half_v {
+            return None;
+        }
+        let half = half_u * (1.0 - (gap / half_v).powi(2)).sqrt();
+        let c_lo = (u_a.min(u_b) - half).ceil().max(self.col0 as f64) as usize;
+        let c_hi = (u_a.max(u_b) + half).floor().min(self.col1 as f64) as usize;
+        (c_lo <= c_hi).then_some((c_lo, c_hi))
+    }
 }
 
 /// Coverage of one sphere within one band.
@@ -140,9 +163,16 @@ struct Coverage {
     missing: bool,
 }
 
+thread_local! {
+    /// Per-thread light and transmittance of the band being rendered.
+    static BAND_LIGHT: std::cell::RefCell<(Vec<f32>, Vec<f32>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
 /// Rows per parallel band.
 const BAND_ROWS: usize = 8;
-/// Below this transmittance a bead is hidden: its coverage is counted, its shade skipped.
+/// Below this transmittance a bead is hidden: its shade is skipped (and, on the orthographic
+/// path, whole rows of it).
 const HIDDEN_T: f32 = 1.0 / 1024.0;
 
 /// Renders frames for one camera. Build once, render many frames.
@@ -154,8 +184,6 @@ pub struct Renderer {
     maps: SceneMaps,
     key: [f64; 3],
     flat: FlatLight,
-    light: Vec<f32>,
-    through: Vec<f32>,
     prepared: Vec<Prepared>,
     bands: Vec<Vec<u32>>,
     scratch: Vec<BandScratch>,
@@ -181,8 +209,7 @@ impl Renderer {
                 settings.blur_step_px
             ));
         }
-        let (w, h) = (camera.width_px as usize, camera.height_px as usize);
-        let n_bands = h.div_ceil(BAND_ROWS);
+        let n_bands = (camera.height_px as usize).div_ceil(BAND_ROWS);
         let key = settings.lighting.key_unit();
         Ok(Renderer {
             optics: Optics::new(camera),
@@ -191,9 +218,6 @@ impl Renderer {
             key,
             camera: camera.clone(),
             settings,
-            // Kept cleared between frames by `develop`.
-            light: vec![0.0; w * h],
-            through: vec![1.0; w * h],
             prepared: Vec::new(),
             bands: vec![Vec::new(); n_bands],
             scratch: vec![BandScratch::default(); n_bands],
@@ -251,24 +275,32 @@ impl Renderer {
             width: w,
         };
         let band_len = BAND_ROWS * w;
-        let jobs = pixels
+        let optics = &self.optics;
+        pixels
             .par_chunks_mut(band_len)
-            .zip(self.light.par_chunks_mut(band_len))
-            .zip(self.through.par_chunks_mut(band_len))
             .zip(self.bands.par_iter())
             .zip(self.scratch.par_iter_mut())
-            .enumerate();
-        match &self.optics {
-            Optics::Orthographic => jobs.for_each(|(b, ((((px, l), t), list), scratch))| {
-                ctx.band_flat(b * BAND_ROWS, px, l, t, list, scratch)
-            }),
-            Optics::Pinhole(o) => jobs.for_each(|(b, ((((px, l), t), list), cov))| {
-                ctx.band(o, b * BAND_ROWS, px, l, t, list, &mut cov.coverage)
-            }),
-            Optics::Table(o) => jobs.for_each(|(b, ((((px, l), t), list), cov))| {
-                ctx.band(o, b * BAND_ROWS, px, l, t, list, &mut cov.coverage)
-            }),
-        }
+            .enumerate()
+            .for_each(|(b, ((px, list), scratch))| {
+                // The band's light and transmittance, in a per-thread buffer that stays in
+                // cache from one band to the next.
+                BAND_LIGHT.with_borrow_mut(|(l, t)| {
+                    l.clear();
+                    l.resize(px.len(), 0.0);
+                    t.clear();
+                    t.resize(px.len(), 1.0);
+                    let row0 = b * BAND_ROWS;
+                    match optics {
+                        Optics::Orthographic => ctx.band_flat(row0, px, l, t, list, scratch),
+                        Optics::Pinhole(o) => {
+                            ctx.band(o, row0, px, l, t, list, &mut scratch.coverage)
+                        }
+                        Optics::Table(o) => {
+                            ctx.band(o, row0, px, l, t, list, &mut scratch.coverage)
+                        }
+                    }
+                })
+            });
         self.finish_views(views);
     }
 
@@ -380,6 +412,8 @@ impl Renderer {
                 u_step: du / f64::from(samples),
                 v_step: dv / f64::from(samples),
                 r_px: r * k,
+                half_u,
+                half_v,
             });
         }
         self.prepared.sort_by(|a, b| a.depth.total_cmp(&b.depth));
@@ -405,7 +439,10 @@ impl Renderer {
             }
         }
         for (p, (total, visible, missing)) in self.prepared.iter().zip(sums) {
-            let whole = if p.clipped || missing {
+            // Orthographic beads are discs whose coverage integrates to the analytic area
+            // exactly (the path also skips rows hidden behind nearer beads).
+            let flat = matches!(self.optics, Optics::Orthographic);
+            let whole = if p.clipped || missing || flat {
                 p.area_px
             } else {
                 total
@@ -540,7 +577,10 @@ impl BandContext<'_> {
             let mut cov = Coverage::new(si);
             for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
                 let base = (row - row0) * w;
-                for col in s.col0..=s.col1 {
+                let Some((c_lo, c_hi)) = s.span(row as f64, s.half_u, s.half_v) else {
+                    continue;
+                };
+                for col in c_lo..=c_hi {
                     let Some((o, d)) = rays.ray(col, row) else {
                         cov.missing = true;
                         continue;
@@ -613,26 +653,19 @@ impl BandContext<'_> {
             let mut cov = Coverage::new(si);
             let params = FlatBead::new(self.lighting, self.flat, s);
             // Coverage > 0 where ρ² < R² + R.
-            let reach2 = s.r_px * s.r_px + s.r_px;
-            let last = f64::from(s.samples - 1);
-            let (u_a, u_b) = (s.u_first, s.u_first + last * s.u_step);
-            let (v_a, v_b) = (s.v_first, s.v_first + last * s.v_step);
-            let (u_lo, u_hi) = (u_a.min(u_b), u_a.max(u_b));
-            let (v_lo, v_hi) = (v_a.min(v_b), v_a.max(v_b));
+            let reach = (s.r_px * s.r_px + s.r_px).sqrt();
             let inv_samples = 1.0 / s.samples as f32;
             for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
                 let y = row as f64;
-                let gap = (v_lo - y).max(y - v_hi).max(0.0);
-                if gap * gap >= reach2 {
+                let Some((c_lo, c_hi)) = s.span(y, reach, reach) else {
                     continue;
-                }
-                let half = (reach2 - gap * gap).sqrt();
-                let c_lo = ((u_lo - half).ceil().max(s.col0 as f64)) as usize;
-                let c_hi = ((u_hi + half).floor().min(s.col1 as f64)) as usize;
-                if c_lo > c_hi {
-                    continue;
-                }
+                };
                 let n = c_hi - c_lo + 1;
+                let base = (row - row0) * w + c_lo;
+                // Behind nearer beads already: nothing to add to the picture or the view.
+                if through[base..base + n].iter().all(|&t| t <= HIDDEN_T) {
+                    continue;
+                }
                 let chunks = n.div_ceil(LANES);
                 let (a_acc, l_acc) = (&mut scratch.alpha[..chunks], &mut scratch.lit[..chunks]);
                 a_acc.fill([0.0; LANES]);
@@ -653,7 +686,6 @@ impl BandContext<'_> {
                         _ => bead_row::<MAX_SHARPNESS>(&params, x0, dy, a_acc, l_acc),
                     }
                 }
-                let base = (row - row0) * w + c_lo;
                 let (total, visible) = composite_row(
                     &mut a_acc.as_flattened_mut()[..n],
                     &mut l_acc.as_flattened_mut()[..n],
@@ -702,29 +734,67 @@ impl BandContext<'_> {
         (a_sum * inv, l_sum * inv)
     }
 
-    /// Static scene, noise and 8-bit rounding for the band's pixels; leaves the band's light
-    /// and transmittance buffers cleared for the next frame.
+    /// Static scene, noise and 8-bit rounding for the band's pixels.
     #[inline(always)]
-    fn develop(&self, row0: usize, pixels: &mut [u8], light: &mut [f32], through: &mut [f32]) {
-        let first = row0 * self.width;
-        let n = pixels.len();
-        let gain = &self.maps.gain[first..first + n];
-        let bg = &self.maps.background[first..first + n];
-        let glare = &self.maps.glare[first..first + n];
+    fn develop(&self, row0: usize, pixels: &mut [u8], light: &[f32], through: &[f32]) {
+        let w = self.width;
+        for (r, ((px, l), t)) in pixels
+            .chunks_mut(w)
+            .zip(light.chunks(w))
+            .zip(through.chunks(w))
+            .enumerate()
+        {
+            if self.maps.horizontal {
+                self.develop_row::<true>(row0 + r, px, l, t);
+            } else {
+                self.develop_row::<false>(row0 + r, px, l, t);
+            }
+        }
+    }
+
+    /// One row of [`BandContext::develop`]; `H`: the tube runs along the rows, so the
+    /// illumination varies along the row and the across-tube profiles are constant on it.
+    #[inline(always)]
+    fn develop_row<const H: bool>(
+        &self,
+        row: usize,
+        pixels: &mut [u8],
+        light: &[f32],
+        through: &[f32],
+    ) {
+        let m = self.maps;
+        let w = pixels.len();
+        // A profile varies along this row (per-column values) or is constant on it.
+        fn pick(varies: bool, v: &[f32], row: usize, w: usize) -> (f32, &[f32]) {
+            if varies {
+                (0.0, &v[..w])
+            } else {
+                (v[row], &[])
+            }
+        }
+        let (il_c, il) = pick(H, &m.illum, row, w);
+        let (g_c, g) = pick(!H, &m.gain, row, w);
+        let (b_c, b) = pick(!H, &m.background, row, w);
+        let (gl_c, gl) = pick(!H, &m.glare, row, w);
         let noisy = self.sensor.enabled;
         let read2 = (self.sensor.read_noise_dn * self.sensor.read_noise_dn) as f32;
         let shot = self.sensor.shot_noise as f32;
         let key = self.noise_key as u32 ^ (self.noise_key >> 32) as u32;
-        for i in 0..n {
-            let mut v = gain[i] * light[i] + through[i] * bg[i] + glare[i];
-            light[i] = 0.0;
-            through[i] = 1.0;
+        let first = (row * w) as u32;
+        for i in 0..w {
+            let at = |c: f32, v: &[f32], varies: bool| if varies { v[i] } else { c };
+            let il = at(il_c, il, H);
+            let gain = at(g_c, g, !H);
+            let bg = at(b_c, b, !H);
+            let glare = at(gl_c, gl, !H);
+            let mut v = il * (gain * light[i] + through[i] * bg + glare);
             if noisy {
-                let h = hash32(key.wrapping_add((first + i) as u32));
+                // Keyed by XOR: another frame's noise is an unrelated draw at every pixel.
+                let h = hash32(key ^ first.wrapping_add(i as u32));
                 v += (read2 + shot * v.max(0.0)).sqrt() * gaussian32(h);
             }
-            // Through i32: a conversion the compiler vectorises (the value is in 0..=255).
-            pixels[i] = (v + 0.5).clamp(0.0, 255.0) as i32 as u8;
+            // Through a clamped i32: conversions the compiler vectorises (saturating packs).
+            pixels[i] = ((v + 0.5) as i32).clamp(0, 255) as u8;
         }
     }
 }

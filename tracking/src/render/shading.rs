@@ -174,21 +174,33 @@ impl SceneStyle {
     }
 }
 
-/// Per-pixel maps of the static scene: final value = `gain · beads + T · background + glare`,
-/// where `beads` is the composited bead light and `T` the light left through them.
+/// The static scene, separated into a profile along the tube and one across it (the scene
+/// is invariant along the tube, the illumination varies along it only): final value =
+/// `illum(along) · (gain(across) · beads + T · background(across) + glare(across))`, where
+/// `beads` is the composited bead light and `T` the light left through them.
 #[derive(Debug, Clone)]
 pub(crate) struct SceneMaps {
+    /// The tube runs along the picture's rows (flow enters left or right).
+    pub horizontal: bool,
+    /// Illumination per pixel along the tube (column index if horizontal, else row).
+    pub illum: Vec<f32>,
+    /// Near-wall transmission per pixel across the tube.
     pub gain: Vec<f32>,
+    /// Background (DN) behind the beads, per pixel across the tube, transmission included.
     pub background: Vec<f32>,
+    /// Lamp reflection on the near wall (DN), per pixel across the tube.
     pub glare: Vec<f32>,
 }
 
 impl SceneMaps {
-    /// Builds the maps for a camera. The wall surfaces are placed by the impact parameter of
-    /// each pixel's camera ray (its distance from the tube axis across the tube), the inner
-    /// surface at its apparent radius when refraction is on.
+    /// Builds the profiles for a camera. The wall surfaces are placed by the impact parameter
+    /// of the camera ray (its distance from the tube axis across the tube, which depends on
+    /// the transverse image coordinate only), the inner surface at its apparent radius when
+    /// refraction is on.
     pub fn new(cam: &Camera, style: &SceneStyle) -> Self {
         let (w, h) = (cam.width_px as usize, cam.height_px as usize);
+        let horizontal = cam.horizontal();
+        let (n_along, n_across) = if horizontal { (w, h) } else { (h, w) };
         let r_in = cam.inner_radius_m();
         let r_out = cam.outer_radius_m();
         let r_in_seen = match &cam.refraction {
@@ -199,42 +211,58 @@ impl SceneMaps {
         };
         let px_per_m = 1e3 * cam.px_per_mm;
         let along_len = cam.field_axial_mm().max(1e-9);
-        let mut maps = SceneMaps {
-            gain: vec![0.0; w * h],
-            background: vec![0.0; w * h],
-            glare: vec![0.0; w * h],
-        };
         let edge = |d: f64, width: f64| (-(d * px_per_m / width).powi(2)).exp();
         // Smooth 1-px transition between regions: weight of "inside radius `rad`".
         let inside = |p: f64, rad: f64| ((rad - p) * px_per_m + 0.5).clamp(0.0, 1.0);
-        for row in 0..h {
-            for col in 0..w {
-                let (x, y) = (col as f64, row as f64);
-                let ray = cam.camera_ray(x, y);
-                let (o, d) = (ray.origin, ray.direction);
-                let dxy = d[0].hypot(d[1]).max(1e-12);
-                let signed = (o[0] * d[1] - o[1] * d[0]) / dxy;
-                let p = signed.abs();
-                let (axial_mm, _) = cam.image_to_tube(x, y);
-                let a = ((axial_mm - cam.axial_origin_mm) / along_len).clamp(0.0, 1.0);
-                let illum = 1.0 - style.vignetting * (2.0 * a - 1.0).powi(2);
-                let in_tube = inside(p, r_in_seen);
-                let in_wall = inside(p, r_out) - in_tube;
-                let level = in_tube * style.interior
-                    + in_wall * style.wall
-                    + (1.0 - in_tube - in_wall) * style.outside
-                    + style.wall_edge
-                        * (edge(p - r_in_seen, style.wall_edge_px)
-                            + edge(p - r_out, style.wall_edge_px));
-                let trans = 1.0 - (1.0 - style.front_transmission) * inside(p, r_out);
-                let glare = style.glare
-                    * edge(signed - style.glare_position * r_in_seen, style.glare_px)
-                    * inside(p, r_out);
-                let i = row * w + col;
-                maps.gain[i] = (illum * trans) as f32;
-                maps.background[i] = (illum * trans * level.max(0.0)) as f32;
-                maps.glare[i] = (illum * glare) as f32;
+        // Image point at index `i` across the tube, at the picture's middle along it.
+        let across_point = |i: usize| {
+            let mid = 0.5 * (n_along as f64 - 1.0);
+            if horizontal {
+                (mid, i as f64)
+            } else {
+                (i as f64, mid)
             }
+        };
+        let mut maps = SceneMaps {
+            horizontal,
+            illum: Vec::with_capacity(n_along),
+            gain: Vec::with_capacity(n_across),
+            background: Vec::with_capacity(n_across),
+            glare: Vec::with_capacity(n_across),
+        };
+        for i in 0..n_along {
+            let (x, y) = if horizontal {
+                (i as f64, 0.0)
+            } else {
+                (0.0, i as f64)
+            };
+            let (axial_mm, _) = cam.image_to_tube(x, y);
+            let a = ((axial_mm - cam.axial_origin_mm) / along_len).clamp(0.0, 1.0);
+            maps.illum
+                .push((1.0 - style.vignetting * (2.0 * a - 1.0).powi(2)) as f32);
+        }
+        for i in 0..n_across {
+            let (x, y) = across_point(i);
+            let ray = cam.camera_ray(x, y);
+            let (o, d) = (ray.origin, ray.direction);
+            let dxy = d[0].hypot(d[1]).max(1e-12);
+            let signed = (o[0] * d[1] - o[1] * d[0]) / dxy;
+            let p = signed.abs();
+            let in_tube = inside(p, r_in_seen);
+            let in_wall = inside(p, r_out) - in_tube;
+            let level = in_tube * style.interior
+                + in_wall * style.wall
+                + (1.0 - in_tube - in_wall) * style.outside
+                + style.wall_edge
+                    * (edge(p - r_in_seen, style.wall_edge_px)
+                        + edge(p - r_out, style.wall_edge_px));
+            let trans = 1.0 - (1.0 - style.front_transmission) * inside(p, r_out);
+            let glare = style.glare
+                * edge(signed - style.glare_position * r_in_seen, style.glare_px)
+                * inside(p, r_out);
+            maps.gain.push(trans as f32);
+            maps.background.push((trans * level.max(0.0)) as f32);
+            maps.glare.push(glare as f32);
         }
         maps
     }
