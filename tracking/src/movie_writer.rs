@@ -219,14 +219,15 @@ fn open_avi(
     Ok(Box::new(AviWriter::create(path, width, height, fps)?))
 }
 
-/// Motion-JPEG AVI through OpenCV's own MJPEG encoder, JPEG quality 95. Frames are stored
-/// as colour JPEG (grey in all three channels): OpenCV's single-channel MJPEG output is not
-/// decoded by FFmpeg, which most readers (OpenCV's default backend included) use.
+/// Motion-JPEG AVI written through OpenCV's FFmpeg backend (libavcodec's MJPEG encoder, its
+/// default quality: decoded frames are within ≈ 1.4 grey levels of the originals on average).
+/// OpenCV's built-in MJPEG encoder is not used: its grey output is not decodable by FFmpeg
+/// and its colour output is corrupt for some content (opencv/opencv#24171; seen here as
+/// FFmpeg `error dc` on noisy frames).
 #[cfg(feature = "video")]
 pub struct AviWriter {
     path: PathBuf,
     writer: opencv::videoio::VideoWriter,
-    bgr: opencv::core::Mat,
     width: u32,
     height: u32,
 }
@@ -236,33 +237,25 @@ impl AviWriter {
     /// Opens `path` for writing.
     pub fn create(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, MovieError> {
         use opencv::prelude::*;
-        use opencv::videoio::{VideoWriter, CAP_OPENCV_MJPEG, VIDEOWRITER_PROP_QUALITY};
+        use opencv::videoio::{VideoWriter, CAP_FFMPEG};
         let video = |e: opencv::Error| MovieError::Video {
             path: path.to_path_buf(),
             message: e.message,
         };
         let size = opencv::core::Size::new(width as i32, height as i32);
         let fourcc = VideoWriter::fourcc('M', 'J', 'P', 'G').map_err(video)?;
-        let mut writer = VideoWriter::new_with_backend(
-            path.as_os_str(),
-            CAP_OPENCV_MJPEG,
-            fourcc,
-            fps,
-            size,
-            true,
-        )
-        .map_err(video)?;
+        let writer =
+            VideoWriter::new_with_backend(path.as_os_str(), CAP_FFMPEG, fourcc, fps, size, false)
+                .map_err(video)?;
         if !writer.is_opened().map_err(video)? {
             return Err(MovieError::Video {
                 path: path.to_path_buf(),
-                message: "OpenCV could not open the file for writing".into(),
+                message: "OpenCV (FFmpeg backend) could not open the file for writing".into(),
             });
         }
-        writer.set(VIDEOWRITER_PROP_QUALITY, 95.0).map_err(video)?;
         Ok(AviWriter {
             path: path.to_path_buf(),
             writer,
-            bgr: opencv::core::Mat::default(),
             width,
             height,
         })
@@ -281,9 +274,7 @@ impl FrameSink for AviWriter {
         let grey =
             opencv::core::Mat::new_rows_cols_with_data(self.height as i32, self.width as i32, data)
                 .map_err(video)?;
-        opencv::imgproc::cvt_color_def(&grey, &mut self.bgr, opencv::imgproc::COLOR_GRAY2BGR)
-            .map_err(video)?;
-        self.writer.write(&self.bgr).map_err(video)
+        self.writer.write(&grey).map_err(video)
     }
 
     fn finish(mut self: Box<Self>) -> Result<(), MovieError> {

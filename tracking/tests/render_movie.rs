@@ -164,7 +164,7 @@ fn window_outside_the_run_is_bad_input() {
 #[test]
 fn avi_reads_back_with_the_stated_frames_size_and_fps() {
     // Exact frame count, size and fps; decoded frames within 2 grey levels (mean absolute
-    // difference) of the PNG frames of the same render (MJPG at quality 95).
+    // difference) of the PNG frames of the same render (MJPG, FFmpeg's default quality).
     use opencv::prelude::*;
     use opencv::videoio::{
         VideoCapture, CAP_ANY, CAP_PROP_FPS, CAP_PROP_FRAME_COUNT, CAP_PROP_FRAME_HEIGHT,
@@ -199,6 +199,7 @@ fn avi_reads_back_with_the_stated_frames_size_and_fps() {
                 count += 1.0;
             }
         }
+        println!("frame {n}: mean |Δ| = {:.3}", diff / count);
         assert!(diff / count < 2.0, "frame {n}: mean |Δ| = {}", diff / count);
         n += 1;
     }

@@ -129,3 +129,32 @@ fn a_bead_on_the_picture_edge_is_half_visible() {
     let v = views(&cam, &[sphere(0, [0.0, 0.0, 0.5])]);
     assert!(!v[0].in_picture && v[0].visible_fraction == 0.0);
 }
+
+#[test]
+fn perspective_area_is_the_exact_ellipse() {
+    // A lone bead far off the optical axis (≈ 19°): its rendered area Σα equals the exact
+    // central projection of a sphere, π·a·b with a = f sin α cos α/(cos²θ − sin²α),
+    // b = f sin α/√(cos²θ − sin²α) (tolerance 1 %), and its visible fraction is 1 (0.01).
+    let cam = Camera {
+        projection: Projection::Perspective,
+        ..Camera::high_speed()
+    };
+    let eye = cam.pinhole_m();
+    for z in [0.01, 0.09, 0.35] {
+        let c = [0.004, -0.006, z];
+        let v = views(&cam, &[sphere(0, c)]);
+        let e = [c[0] - eye[0], c[1] - eye[1], c[2] - eye[2]];
+        let l = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+        let (sa, ct) = (R / l, e[1] / l);
+        let q = ct * ct - sa * sa;
+        let f = cam.camera_distance_mm * cam.px_per_mm;
+        let want =
+            std::f64::consts::PI * (f * sa * (1.0 - sa * sa).sqrt() / q) * (f * sa / q.sqrt());
+        assert!(
+            (v[0].visible_area_px / want - 1.0).abs() < 0.01,
+            "z {z}: {:?} vs {want}",
+            v[0]
+        );
+        assert!(v[0].visible_fraction > 0.99, "{:?}", v[0]);
+    }
+}

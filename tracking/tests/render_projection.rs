@@ -1,6 +1,6 @@
 //! A sphere at a known 3-D position lands where the camera model projects its centre.
 
-use fluidbed_tracking::camera::{Camera, Polarity, Projection, Refraction};
+use fluidbed_tracking::camera::{Camera, Inlet, Polarity, Projection, Refraction};
 use fluidbed_tracking::render::{Lighting, RenderSettings, Renderer, Sensor, Sphere};
 use ndarray::Array2;
 
@@ -103,6 +103,32 @@ fn orthographic_centroid_within_a_tenth_of_a_pixel() {
             let b = check(&cam, Lighting::coaxial(), 0.1);
             println!("orthographic {polarity:?}: worst {a:.4} px (flat), {b:.4} px (coaxial)");
         }
+    }
+}
+
+#[test]
+fn every_inlet_side_within_a_tenth_of_a_pixel() {
+    // Tolerance: 0.1 px; the tube along the rows (left, right) or the columns (top, bottom).
+    for inlet in [Inlet::Right, Inlet::Top, Inlet::Bottom] {
+        let (w, h) = if matches!(inlet, Inlet::Top | Inlet::Bottom) {
+            (216, 2496)
+        } else {
+            (2496, 216)
+        };
+        let cam = Camera {
+            inlet,
+            width_px: w,
+            height_px: h,
+            ..Camera::high_speed()
+        };
+        for projection in [Projection::Orthographic, Projection::Perspective] {
+            let cam = Camera {
+                projection,
+                ..cam.clone()
+            };
+            check(&cam, flat_lighting(), 0.1);
+        }
+        check(&cam, Lighting::coaxial(), 0.1);
     }
 }
 

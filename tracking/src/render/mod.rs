@@ -18,16 +18,21 @@
 //! - the picture is cut into bands of rows rendered in parallel (rayon); all buffers live in
 //!   the [`Renderer`] and are reused, nothing is allocated per pixel.
 
+mod kernel;
 pub mod movie;
 mod optics;
 pub mod scene;
 pub mod shading;
 
 use crate::camera::{Camera, Polarity, Projection};
+use kernel::{
+    composite_row, flat_row, ray_row, with_sharpness, BeadLook, FlatBead, RayBead, RayRow, LANES,
+    MAX_SHARPNESS,
+};
 use ndarray::Array2;
 use optics::{Optics, PixelRays};
 use rayon::prelude::*;
-use shading::{gaussian32, hash32, shade, SceneMaps};
+use shading::{gaussian32, hash32, SceneMaps};
 pub use shading::{Lighting, SceneStyle, Sensor};
 
 /// One sphere to draw (world frame, SI units).
@@ -171,8 +176,8 @@ thread_local! {
 
 /// Rows per parallel band.
 const BAND_ROWS: usize = 8;
-/// Below this transmittance a bead is hidden: its shade is skipped (and, on the orthographic
-/// path, whole rows of it).
+/// Below this transmittance a bead is hidden: its shade is skipped, and whole rows of it
+/// where the visible fraction is taken against the analytic area (no refraction).
 const HIDDEN_T: f32 = 1.0 / 1024.0;
 
 /// Renders frames for one camera. Build once, render many frames.
@@ -193,10 +198,12 @@ pub struct Renderer {
 #[derive(Debug, Clone, Default)]
 struct BandScratch {
     coverage: Vec<Coverage>,
-    /// Per-column sums of coverage and premultiplied shade over a bead's blur samples, in
-    /// lanes of [`LANES`] columns.
-    alpha: Vec<[f32; LANES]>,
-    lit: Vec<[f32; LANES]>,
+    /// Per-column sums of coverage and premultiplied shade over a bead's blur samples
+    /// (lengths in whole groups of [`LANES`] columns).
+    alpha: Vec<f32>,
+    lit: Vec<f32>,
+    /// The rays of the row being drawn (general path).
+    rays: RayRow,
 }
 
 impl Renderer {
@@ -292,12 +299,8 @@ impl Renderer {
                     let row0 = b * BAND_ROWS;
                     match optics {
                         Optics::Orthographic => ctx.band_flat(row0, px, l, t, list, scratch),
-                        Optics::Pinhole(o) => {
-                            ctx.band(o, row0, px, l, t, list, &mut scratch.coverage)
-                        }
-                        Optics::Table(o) => {
-                            ctx.band(o, row0, px, l, t, list, &mut scratch.coverage)
-                        }
+                        Optics::Pinhole(o) => ctx.band(o, row0, px, l, t, list, scratch),
+                        Optics::Table(o) => ctx.band(o, row0, px, l, t, list, scratch),
                     }
                 })
             });
@@ -405,7 +408,10 @@ impl Renderer {
                 row0: clamp_px(v_lo.floor(), h),
                 row1: clamp_px(v_hi.ceil(), h),
                 clipped,
-                area_px: std::f64::consts::PI * r * r * det,
+                area_px: match (refracting, cam.projection) {
+                    (false, Projection::Perspective) => pinhole_area_px(cam, eye, c, r),
+                    _ => std::f64::consts::PI * r * r * det,
+                },
                 depth,
                 u_first: u + du * t0 / exposure.max(f64::MIN_POSITIVE),
                 v_first: v + dv * t0 / exposure.max(f64::MIN_POSITIVE),
@@ -439,10 +445,9 @@ impl Renderer {
             }
         }
         for (p, (total, visible, missing)) in self.prepared.iter().zip(sums) {
-            // Orthographic beads are discs whose coverage integrates to the analytic area
-            // exactly (the path also skips rows hidden behind nearer beads).
-            let flat = matches!(self.optics, Optics::Orthographic);
-            let whole = if p.clipped || missing || flat {
+            // Without refraction the coverage integrates to the analytic area (and rows
+            // hidden behind nearer beads are skipped).
+            let whole = if p.clipped || missing || self.optics.analytic_area() {
                 p.area_px
             } else {
                 total
@@ -496,6 +501,23 @@ impl FlatLight {
     }
 }
 
+/// Exact area (px²) of the image of a sphere of radius `r` at `c` (m) through the pinhole
+/// `eye` on the mid-plane: an ellipse of semi-axes f·sin α·cos α/(cos²θ − sin²α) and
+/// f·sin α/√(cos²θ − sin²α), with sin α = r/L (L the distance to the eye), θ the angle off
+/// the optical axis and f the pinhole's distance to the mid-plane in pixels.
+fn pinhole_area_px(cam: &Camera, eye: [f64; 3], c: [f64; 3], r: f64) -> f64 {
+    let e = [c[0] - eye[0], c[1] - eye[1], c[2] - eye[2]];
+    let l = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+    let (sin_a, cos_t) = (r / l, e[1] / l);
+    let q = cos_t * cos_t - sin_a * sin_a;
+    if q <= 0.0 {
+        return 0.0;
+    }
+    let f = cam.camera_distance_mm * cam.px_per_mm;
+    let cos_a = (1.0 - sin_a * sin_a).sqrt();
+    std::f64::consts::PI * (f * sin_a * cos_a / q) * (f * sin_a / q.sqrt())
+}
+
 /// Read-only state shared by the bands of one frame.
 struct BandContext<'a> {
     lighting: &'a Lighting,
@@ -508,19 +530,10 @@ struct BandContext<'a> {
     width: usize,
 }
 
-/// Adds a bead's coverage `alpha` and premultiplied shade `lit` behind what a pixel holds.
-#[inline(always)]
-fn composite(light: &mut f32, through: &mut f32, alpha: f64, lit: f64, cov: &mut Coverage) {
-    let t = *through;
-    cov.total += alpha;
-    cov.visible += f64::from(t) * alpha;
-    *light += t * lit as f32;
-    *through = t * (1.0 - alpha as f32);
-}
-
 impl BandContext<'_> {
     /// Renders the band of rows starting at `row0` by casting each pixel's ray at the beads
-    /// whose bounding box covers it (perspective, refraction).
+    /// whose image can reach it (perspective, refraction), row by row with vectorised
+    /// kernels.
     #[allow(clippy::too_many_arguments)]
     fn band<R: PixelRays>(
         &self,
@@ -530,14 +543,14 @@ impl BandContext<'_> {
         light: &mut [f32],
         through: &mut [f32],
         list: &[u32],
-        coverage: &mut Vec<Coverage>,
+        scratch: &mut BandScratch,
     ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { self.band_avx2(rays, row0, pixels, light, through, list, coverage) };
+            return unsafe { self.band_avx2(rays, row0, pixels, light, through, list, scratch) };
         }
-        self.band_body(rays, row0, pixels, light, through, list, coverage)
+        self.band_body(rays, row0, pixels, light, through, list, scratch)
     }
 
     /// [`BandContext::band`] compiled for AVX2 (the same IEEE arithmetic, wider lanes).
@@ -552,9 +565,9 @@ impl BandContext<'_> {
         light: &mut [f32],
         through: &mut [f32],
         list: &[u32],
-        coverage: &mut Vec<Coverage>,
+        scratch: &mut BandScratch,
     ) {
-        self.band_body(rays, row0, pixels, light, through, list, coverage)
+        self.band_body(rays, row0, pixels, light, through, list, scratch)
     }
 
     #[inline(always)]
@@ -567,32 +580,62 @@ impl BandContext<'_> {
         light: &mut [f32],
         through: &mut [f32],
         list: &[u32],
-        coverage: &mut Vec<Coverage>,
+        scratch: &mut BandScratch,
     ) {
         let w = self.width;
         let rows = pixels.len() / w;
-        coverage.clear();
+        let padded = w.div_ceil(LANES) * LANES;
+        scratch.coverage.clear();
+        scratch.alpha.resize(padded, 0.0);
+        scratch.lit.resize(padded, 0.0);
+        scratch.rays.resize(padded);
+        let sharp = self.lighting.sharpness.min(MAX_SHARPNESS);
+        let reference = rays.reference();
+        // The visible fraction needs the summed coverage where the area is not analytic.
+        let skip_hidden = rays.analytic_area();
+        let key = self.key.map(|k| k as f32);
         for &si in list {
             let s = &self.spheres[si as usize];
             let mut cov = Coverage::new(si);
+            let bead = RayBead {
+                r2: s.r2 as f32,
+                inv_r: s.inv_r as f32,
+                ramp: s.ramp as f32,
+                key,
+                half: s.half.map(|h| h as f32),
+                look: BeadLook::new(self.lighting, s.albedo),
+            };
+            let inv_samples = 1.0 / s.samples as f32;
             for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
-                let base = (row - row0) * w;
                 let Some((c_lo, c_hi)) = s.span(row as f64, s.half_u, s.half_v) else {
                     continue;
                 };
-                for col in c_lo..=c_hi {
-                    let Some((o, d)) = rays.ray(col, row) else {
-                        cov.missing = true;
-                        continue;
-                    };
-                    let i = base + col;
-                    let (alpha, lit) = self.sample_ray(s, o, d, through[i] > HIDDEN_T);
-                    if alpha > 0.0 {
-                        composite(&mut light[i], &mut through[i], alpha, lit, &mut cov);
-                    }
+                let n = c_hi - c_lo + 1;
+                let base = (row - row0) * w + c_lo;
+                if skip_hidden && through[base..base + n].iter().all(|&t| t <= HIDDEN_T) {
+                    continue;
                 }
+                let lanes = n.div_ceil(LANES) * LANES;
+                cov.missing |= rays.fill_row(row, c_lo, lanes, &mut scratch.rays);
+                let (a_acc, l_acc) = (&mut scratch.alpha[..lanes], &mut scratch.lit[..lanes]);
+                a_acc.fill(0.0);
+                l_acc.fill(0.0);
+                for k in 0..s.samples {
+                    let k = f64::from(k);
+                    let c = [0, 1, 2].map(|i| (s.first[i] + k * s.step[i] - reference[i]) as f32);
+                    with_sharpness!(sharp, ray_row(&bead, c, &scratch.rays, a_acc, l_acc));
+                }
+                let (total, visible) = composite_row(
+                    &mut a_acc[..n],
+                    &mut l_acc[..n],
+                    inv_samples,
+                    &mut light[base..base + n],
+                    &mut through[base..base + n],
+                );
+                cov.total += f64::from(total);
+                cov.visible += f64::from(visible);
             }
-            coverage.push(cov);
+            scratch.coverage.push(cov);
         }
         self.develop(row0, pixels, light, through);
     }
@@ -645,13 +688,22 @@ impl BandContext<'_> {
         let w = self.width;
         let rows = pixels.len() / w;
         scratch.coverage.clear();
-        scratch.alpha.resize(w.div_ceil(LANES), [0.0; LANES]);
-        scratch.lit.resize(w.div_ceil(LANES), [0.0; LANES]);
+        let padded = w.div_ceil(LANES) * LANES;
+        scratch.alpha.resize(padded, 0.0);
+        scratch.lit.resize(padded, 0.0);
         let sharp = self.lighting.sharpness.min(MAX_SHARPNESS);
         for &si in list {
             let s = &self.spheres[si as usize];
             let mut cov = Coverage::new(si);
-            let params = FlatBead::new(self.lighting, self.flat, s);
+            let r = s.r_px as f32;
+            let params = FlatBead {
+                r2: r * r,
+                inv_r: 1.0 / r,
+                inv_2r: 0.5 / r,
+                key: self.flat.key,
+                half: self.flat.half,
+                look: BeadLook::new(self.lighting, s.albedo),
+            };
             // Coverage > 0 where ρ² < R² + R.
             let reach = (s.r_px * s.r_px + s.r_px).sqrt();
             let inv_samples = 1.0 / s.samples as f32;
@@ -666,29 +718,19 @@ impl BandContext<'_> {
                 if through[base..base + n].iter().all(|&t| t <= HIDDEN_T) {
                     continue;
                 }
-                let chunks = n.div_ceil(LANES);
-                let (a_acc, l_acc) = (&mut scratch.alpha[..chunks], &mut scratch.lit[..chunks]);
-                a_acc.fill([0.0; LANES]);
-                l_acc.fill([0.0; LANES]);
+                let lanes = n.div_ceil(LANES) * LANES;
+                let (a_acc, l_acc) = (&mut scratch.alpha[..lanes], &mut scratch.lit[..lanes]);
+                a_acc.fill(0.0);
+                l_acc.fill(0.0);
                 for k in 0..s.samples {
                     let k = f64::from(k);
                     let x0 = (c_lo as f64 - s.u_first - k * s.u_step) as f32;
                     let dy = (y - s.v_first - k * s.v_step) as f32;
-                    match sharp {
-                        0 => bead_row::<0>(&params, x0, dy, a_acc, l_acc),
-                        1 => bead_row::<1>(&params, x0, dy, a_acc, l_acc),
-                        2 => bead_row::<2>(&params, x0, dy, a_acc, l_acc),
-                        3 => bead_row::<3>(&params, x0, dy, a_acc, l_acc),
-                        4 => bead_row::<4>(&params, x0, dy, a_acc, l_acc),
-                        5 => bead_row::<5>(&params, x0, dy, a_acc, l_acc),
-                        6 => bead_row::<6>(&params, x0, dy, a_acc, l_acc),
-                        7 => bead_row::<7>(&params, x0, dy, a_acc, l_acc),
-                        _ => bead_row::<MAX_SHARPNESS>(&params, x0, dy, a_acc, l_acc),
-                    }
+                    with_sharpness!(sharp, flat_row(&params, x0, dy, a_acc, l_acc));
                 }
                 let (total, visible) = composite_row(
-                    &mut a_acc.as_flattened_mut()[..n],
-                    &mut l_acc.as_flattened_mut()[..n],
+                    &mut a_acc[..n],
+                    &mut l_acc[..n],
                     inv_samples,
                     &mut light[base..base + n],
                     &mut through[base..base + n],
@@ -699,39 +741,6 @@ impl BandContext<'_> {
             scratch.coverage.push(cov);
         }
         self.develop(row0, pixels, light, through);
-    }
-
-    /// Coverage α and premultiplied shade α·L of a bead on one ray, averaged over its blur
-    /// samples (general path).
-    #[inline(always)]
-    fn sample_ray(&self, s: &Prepared, o: [f64; 3], d: [f64; 3], lit: bool) -> (f64, f64) {
-        let mut c = s.first;
-        let (mut a_sum, mut l_sum) = (0.0, 0.0);
-        for _ in 0..s.samples {
-            let oc = [c[0] - o[0], c[1] - o[1], c[2] - o[2]];
-            let b = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
-            let perp = [oc[0] - b * d[0], oc[1] - b * d[1], oc[2] - b * d[2]];
-            let rho2 = perp[0] * perp[0] + perp[1] * perp[1] + perp[2] * perp[2];
-            let a = 0.5 + (s.r2 - rho2) * s.ramp;
-            if a > 0.0 {
-                let a = a.min(1.0);
-                a_sum += a;
-                if lit {
-                    let hgt = (s.r2 - rho2).max(0.0).sqrt();
-                    let n = [
-                        -(perp[0] + hgt * d[0]) * s.inv_r,
-                        -(perp[1] + hgt * d[1]) * s.inv_r,
-                        -(perp[2] + hgt * d[2]) * s.inv_r,
-                    ];
-                    let ndl = n[0] * self.key[0] + n[1] * self.key[1] + n[2] * self.key[2];
-                    let ndh = n[0] * s.half[0] + n[1] * s.half[1] + n[2] * s.half[2];
-                    l_sum += a * shade(self.lighting, s.albedo, ndl, ndh, hgt * s.inv_r);
-                }
-            }
-            c = [c[0] + s.step[0], c[1] + s.step[1], c[2] + s.step[2]];
-        }
-        let inv = 1.0 / f64::from(s.samples);
-        (a_sum * inv, l_sum * inv)
     }
 
     /// Static scene, noise and 8-bit rounding for the band's pixels.
@@ -797,119 +806,6 @@ impl BandContext<'_> {
             pixels[i] = ((v + 0.5) as i32).clamp(0, 255) as u8;
         }
     }
-}
-
-/// Highest highlight sharpness (exponent 2^8 = 256) the renderer distinguishes.
-const MAX_SHARPNESS: u32 = 8;
-
-/// One bead's constants for the orthographic row kernel (pixel units, `f32`).
-struct FlatBead {
-    r2: f32,
-    inv_r: f32,
-    inv_2r: f32,
-    key: [f32; 3],
-    half: [f32; 3],
-    ambient: f32,
-    diffuse: f32,
-    specular: f32,
-    rim: f32,
-}
-
-impl FlatBead {
-    fn new(l: &Lighting, flat: &FlatLight, s: &Prepared) -> Self {
-        let r = s.r_px as f32;
-        let albedo = s.albedo as f32;
-        FlatBead {
-            r2: r * r,
-            inv_r: 1.0 / r,
-            inv_2r: 0.5 / r,
-            key: flat.key,
-            half: flat.half,
-            ambient: albedo * l.ambient as f32,
-            diffuse: albedo * l.diffuse as f32,
-            specular: albedo * l.specular as f32,
-            rim: l.rim as f32,
-        }
-    }
-}
-
-/// Columns per SIMD lane group of the row kernel.
-const LANES: usize = 8;
-
-/// Adds one blur sample of a bead to a row: at column offset `x0 + j` and row offset `dy`
-/// (px) from the sample's centre, coverage α to `a_acc[j]` and α·shade to `l_acc[j]`
-/// (the shading of [`shade`], in `f32`, highlight exponent 2^SHARP). Works on whole lane
-/// groups; columns past the row's end are computed and ignored.
-#[inline(always)]
-fn bead_row<const SHARP: u32>(
-    p: &FlatBead,
-    x0: f32,
-    dy: f32,
-    a_acc: &mut [[f32; LANES]],
-    l_acc: &mut [[f32; LANES]],
-) {
-    let y_key = dy * p.key[1];
-    let y_half = dy * p.half[1];
-    let dy2 = dy * dy;
-    let a_acc = a_acc.as_flattened_mut();
-    let l_acc = l_acc.as_flattened_mut();
-    let n = a_acc.len().min(l_acc.len());
-    let (a_acc, l_acc) = (&mut a_acc[..n], &mut l_acc[..n]);
-    for j in 0..n {
-        let x = x0 + j as f32;
-        let left = p.r2 - (x * x + dy2);
-        let a = (0.5 + left * p.inv_2r).clamp(0.0, 1.0);
-        let hgt = left.max(0.0).sqrt();
-        let ndl = ((x * p.key[0] + y_key - hgt * p.key[2]) * p.inv_r).max(0.0);
-        let ndh = ((x * p.half[0] + y_half - hgt * p.half[2]) * p.inv_r).max(0.0);
-        let spec = ndh.powi(1 << SHARP);
-        let ndv = hgt * p.inv_r;
-        let g = (1.0 - 2.0 * ndv * ndv).max(0.0);
-        let g2 = g * g;
-        let shade = p.ambient + p.diffuse * ndl + p.specular * spec + p.rim * g2 * g2;
-        a_acc[j] += a;
-        l_acc[j] += a * shade;
-    }
-}
-
-/// Composites a row of averaged bead samples behind what the pixels hold; returns the sums
-/// of coverage α and of visible coverage T·α (the accumulators are overwritten with them).
-#[inline(always)]
-fn composite_row(
-    a_acc: &mut [f32],
-    l_acc: &mut [f32],
-    inv_samples: f32,
-    light: &mut [f32],
-    through: &mut [f32],
-) -> (f32, f32) {
-    for (((a, l), li), ti) in a_acc
-        .iter_mut()
-        .zip(l_acc.iter_mut())
-        .zip(light.iter_mut())
-        .zip(through.iter_mut())
-    {
-        let t = *ti;
-        let alpha = *a * inv_samples;
-        let seen = t * alpha;
-        *li += t * *l * inv_samples;
-        *ti = t - seen;
-        *a = alpha;
-        *l = seen;
-    }
-    (lane_sum(a_acc), lane_sum(l_acc))
-}
-
-/// Sum of a slice with four interleaved accumulators.
-#[inline(always)]
-fn lane_sum(x: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 4];
-    let mut chunks = x.chunks_exact(4);
-    for c in &mut chunks {
-        for k in 0..4 {
-            acc[k] += c[k];
-        }
-    }
-    acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
 }
 
 impl Coverage {

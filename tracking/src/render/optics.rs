@@ -2,13 +2,24 @@
 //! tabulated once per camera when rays are refracted through the tube wall. (Orthographic
 //! frames need no rays: beads are discs in pixel space.)
 
+use super::kernel::RayRow;
 use crate::camera::{Camera, Projection};
 
-/// A source of one ray per pixel: `(origin, unit direction)` in metres, `None` where the
-/// pixel sees no bead (refraction: the ray cannot enter the liquid).
+/// A source of one ray per pixel, in metres, origins relative to [`PixelRays::reference`].
 pub(crate) trait PixelRays: Sync {
-    fn ray(&self, col: usize, row: usize) -> Option<([f64; 3], [f64; 3])>;
+    /// The point ray origins are measured from (m).
+    fn reference(&self) -> [f64; 3];
+    /// A bead's image area is known analytically (straight rays).
+    fn analytic_area(&self) -> bool;
+    /// Fills `out` with the rays of `n` pixels of `row` from column `c_lo` on (columns past
+    /// the picture get harmless rays). Returns true if some pixel has no ray (it sees no
+    /// bead: refraction where the ray cannot enter the liquid); those get a ray that misses
+    /// every bead.
+    fn fill_row(&self, row: usize, c_lo: usize, n: usize, out: &mut RayRow) -> bool;
 }
+
+/// Origin of a ray that misses every bead (1 m to the side of the tube).
+const NOWHERE: [f32; 3] = [1.0, 0.0, 0.0];
 
 /// Affine map pixel → world point on a plane: `p0 + col · dc + row · dr`.
 #[derive(Debug, Clone, Copy)]
@@ -50,12 +61,35 @@ pub(crate) struct Pinhole {
 }
 
 impl PixelRays for Pinhole {
+    fn reference(&self) -> [f64; 3] {
+        self.eye
+    }
+
+    fn analytic_area(&self) -> bool {
+        true
+    }
+
     #[inline(always)]
-    fn ray(&self, col: usize, row: usize) -> Option<([f64; 3], [f64; 3])> {
-        let q = self.plane.at(col, row);
-        let d = [q[0] - self.eye[0], q[1] - self.eye[1], q[2] - self.eye[2]];
-        let inv = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        Some((self.eye, [d[0] * inv, d[1] * inv, d[2] * inv]))
+    fn fill_row(&self, row: usize, c_lo: usize, n: usize, out: &mut RayRow) -> bool {
+        // Direction to the mid-plane point of column c_lo + j: v0 + j·dc (relative to the
+        // eye, so origins are 0), normalised.
+        let q = self.plane.at(c_lo, row);
+        let v0 = [0, 1, 2].map(|k| (q[k] - self.eye[k]) as f32);
+        let dc = self.plane.dc.map(|x| x as f32);
+        for o in &mut out.o {
+            o[..n].fill(0.0);
+        }
+        let [dx, dy, dz] = &mut out.d;
+        let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
+        for j in 0..n {
+            let t = j as f32;
+            let v = [v0[0] + t * dc[0], v0[1] + t * dc[1], v0[2] + t * dc[2]];
+            let inv = 1.0 / (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            dx[j] = v[0] * inv;
+            dy[j] = v[1] * inv;
+            dz[j] = v[2] * inv;
+        }
+        false
     }
 }
 
@@ -68,16 +102,37 @@ pub(crate) struct Table {
 }
 
 impl PixelRays for Table {
+    fn reference(&self) -> [f64; 3] {
+        [0.0; 3]
+    }
+
+    fn analytic_area(&self) -> bool {
+        false
+    }
+
     #[inline(always)]
-    fn ray(&self, col: usize, row: usize) -> Option<([f64; 3], [f64; 3])> {
-        let r = &self.rays[row * self.width + col];
-        if r[0].is_nan() {
-            return None;
+    fn fill_row(&self, row: usize, c_lo: usize, n: usize, out: &mut RayRow) -> bool {
+        let mut missing = false;
+        let start = row * self.width;
+        for j in 0..n {
+            let col = c_lo + j;
+            let r = if col < self.width {
+                self.rays[start + col]
+            } else {
+                [f32::NAN; 6]
+            };
+            let (o, d) = if r[0].is_nan() {
+                missing |= col < self.width;
+                (NOWHERE, [0.0, 1.0, 0.0])
+            } else {
+                ([r[0], r[1], r[2]], [r[3], r[4], r[5]])
+            };
+            for k in 0..3 {
+                out.o[k][j] = o[k];
+                out.d[k][j] = d[k];
+            }
         }
-        Some((
-            [f64::from(r[0]), f64::from(r[1]), f64::from(r[2])],
-            [f64::from(r[3]), f64::from(r[4]), f64::from(r[5])],
-        ))
+        missing
     }
 }
 
@@ -91,6 +146,15 @@ pub(crate) enum Optics {
 }
 
 impl Optics {
+    /// A bead's image area is known analytically (no refraction).
+    pub fn analytic_area(&self) -> bool {
+        match self {
+            Optics::Orthographic => true,
+            Optics::Pinhole(p) => p.analytic_area(),
+            Optics::Table(t) => t.analytic_area(),
+        }
+    }
+
     pub fn new(cam: &Camera) -> Self {
         if cam.refraction.is_some() {
             let (w, h) = (cam.width_px as usize, cam.height_px as usize);

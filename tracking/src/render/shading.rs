@@ -94,19 +94,6 @@ impl Lighting {
     }
 }
 
-/// Shade (DN) of a bead surface point. `ndl`, `ndh`, `ndv`: n·L, n·H, n·v.
-#[inline(always)]
-pub(crate) fn shade(light: &Lighting, albedo: f64, ndl: f64, ndh: f64, ndv: f64) -> f64 {
-    let mut spec = ndh.max(0.0);
-    for _ in 0..light.sharpness {
-        spec *= spec;
-    }
-    let g = (1.0 - 2.0 * ndv * ndv).max(0.0);
-    let g2 = g * g;
-    albedo * (light.ambient + light.diffuse * ndl.max(0.0) + light.specular * spec)
-        + light.rim * g2 * g2
-}
-
 /// The static scene around the beads.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneStyle {
@@ -373,15 +360,5 @@ mod tests {
                 "{mean} {var}"
             );
         }
-    }
-
-    #[test]
-    fn highlight_and_rim() {
-        let l = Lighting::front_lit();
-        // Facing the half-vector: full highlight; at the rim: the rim light only.
-        let peak = shade(&l, 1.0, 1.0, 1.0, 1.0);
-        assert!((peak - (l.ambient + l.diffuse + l.specular)).abs() < 1e-9);
-        let edge = shade(&l, 1.0, 0.0, 0.0, 0.0);
-        assert!((edge - (l.ambient + l.rim)).abs() < 1e-9);
     }
 }
