@@ -3,20 +3,24 @@
 //!
 //! Method (see docs/rendering.md):
 //! - every pixel has one ray ([`crate::camera::Camera::pixel_ray`]); spheres are ray-cast
-//!   only inside their projected bounding box, so the cost is the beads' area, not
-//!   pixels × beads;
+//!   only over the columns of each row their image can reach, so the cost is the beads'
+//!   area, not pixels × beads; under parallel rays (orthographic, the default) a bead is a
+//!   disc in pixel space and needs no rays at all; both paths shade a row at a time with
+//!   branch-free `f32` kernels the compiler vectorises (AVX2 where the CPU has it);
 //! - beads are composited front to back (sorted by depth along the view; exact for
 //!   non-overlapping spheres under parallel rays): each pixel keeps the light gathered so far
 //!   and the transmittance `T` left, a bead's coverage `α` (anti-aliased over a 1-px ramp of
 //!   its silhouette) adds `T·α·shade` and leaves `T·(1 − α)`; the bead's visible area is
-//!   `Σ T·α`;
+//!   `Σ T·α`; rows of a bead already hidden (T < 1/1024) are skipped where its area is
+//!   known analytically (no refraction);
 //! - motion blur: a bead moving more than `blur_step_px` during the exposure is sampled at
 //!   evenly spaced times across the exposure (centred on the frame time), coverage and
 //!   shade averaged per pixel;
 //! - the static scene (tube interior, walls, glare, illumination) and sensor noise are
 //!   applied per pixel at the end, then rounded to 8 bits;
-//! - the picture is cut into bands of rows rendered in parallel (rayon); all buffers live in
-//!   the [`Renderer`] and are reused, nothing is allocated per pixel.
+//! - the picture is cut into bands of rows rendered in parallel (rayon); buffers live in the
+//!   [`Renderer`] or per thread and are reused, nothing is allocated per pixel or per frame
+//!   once warm.
 
 mod kernel;
 pub mod movie;
@@ -192,6 +196,8 @@ pub struct Renderer {
     prepared: Vec<Prepared>,
     bands: Vec<Vec<u32>>,
     scratch: Vec<BandScratch>,
+    /// Coverage summed over the bands, per prepared sphere.
+    sums: Vec<Coverage>,
 }
 
 /// Per-band working memory, reused from frame to frame.
@@ -228,6 +234,7 @@ impl Renderer {
             prepared: Vec::new(),
             bands: vec![Vec::new(); n_bands],
             scratch: vec![BandScratch::default(); n_bands],
+            sums: Vec::new(),
         })
     }
 
@@ -422,7 +429,8 @@ impl Renderer {
                 half_v,
             });
         }
-        self.prepared.sort_by(|a, b| a.depth.total_cmp(&b.depth));
+        self.prepared
+            .sort_unstable_by(|a, b| a.depth.total_cmp(&b.depth).then(a.index.cmp(&b.index)));
         for band in &mut self.bands {
             band.clear();
         }
@@ -435,16 +443,19 @@ impl Renderer {
 
     /// Turns the per-band coverage into visible fractions.
     fn finish_views(&mut self, views: &mut [SphereView]) {
-        let mut sums = vec![(0.0f64, 0.0f64, false); self.prepared.len()];
+        let sums = &mut self.sums;
+        sums.clear();
+        sums.resize(self.prepared.len(), Coverage::new(0));
         for band in &self.scratch {
             for c in &band.coverage {
                 let s = &mut sums[c.sphere as usize];
-                s.0 += c.total;
-                s.1 += c.visible;
-                s.2 |= c.missing;
+                s.total += c.total;
+                s.visible += c.visible;
+                s.missing |= c.missing;
             }
         }
-        for (p, (total, visible, missing)) in self.prepared.iter().zip(sums) {
+        for (p, c) in self.prepared.iter().zip(sums.iter()) {
+            let (total, visible, missing) = (c.total, c.visible, c.missing);
             // Without refraction the coverage integrates to the analytic area (and rows
             // hidden behind nearer beads are skipped).
             let whole = if p.clipped || missing || self.optics.analytic_area() {
