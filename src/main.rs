@@ -6,6 +6,7 @@ mod camera;
 mod error;
 mod outdir;
 mod progress;
+mod render;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +30,8 @@ enum Command {
     Camera(camera::CameraArgs),
     /// Benchmarks against the reference codes (LIGGGHTS for the DEM).
     Bench(bench::BenchArgs),
+    /// Film a run's spheres with a virtual camera: movie, camera.toml and truth.csv.
+    Render(render::RenderArgs),
 }
 
 fn main() {
@@ -37,6 +40,7 @@ fn main() {
         Command::Simulate(a) => simulate::run(a),
         Command::Camera(a) => camera::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Render(a) => render::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

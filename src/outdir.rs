@@ -7,6 +7,12 @@ use std::path::Path;
 /// Creates `dir` (and parents) or accepts it when empty; refuses a non-empty one without
 /// `force`.
 pub fn prepare_out_dir(dir: &Path, force: bool) -> Result<(), CliError> {
+    check_out_dir(dir, force)?;
+    std::fs::create_dir_all(dir).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))
+}
+
+/// Accepts an absent or empty `dir`, or any directory with `force`; creates nothing.
+pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), CliError> {
     if dir.exists() {
         if !dir.is_dir() {
             return Err(CliError::Input(format!(
@@ -25,5 +31,5 @@ pub fn prepare_out_dir(dir: &Path, force: bool) -> Result<(), CliError> {
             )));
         }
     }
-    std::fs::create_dir_all(dir).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))
+    Ok(())
 }

@@ -3,4 +3,8 @@
 
 pub mod camera;
 pub mod jam;
+pub mod movie_writer;
+pub mod render;
+pub mod spheres;
 pub mod theta;
+pub mod truth;

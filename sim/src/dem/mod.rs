@@ -227,8 +227,16 @@ impl DemState {
         self.compute_forces();
         self.kick(0.5 * dt);
         self.steps += 1;
-        // Step count × dt: no round-off drift over millions of steps.
-        self.time_s = self.time_origin_s + (self.steps - self.steps_origin) as f64 * dt;
+        // Step count × dt: no round-off drift over millions of steps. When 1/dt is an
+        // integer (1e-6 s → 1e6), divide by it so output times print as 0.2, not 0.19999….
+        let n = (self.steps - self.steps_origin) as f64;
+        let per_s = (1.0 / dt).round();
+        let elapsed = if ((1.0 / dt) / per_s - 1.0).abs() < 1e-12 {
+            n / per_s
+        } else {
+            n * dt
+        };
+        self.time_s = self.time_origin_s + elapsed;
     }
 
     /// Recomputes sphere positions/velocities and forces without moving anything (after
