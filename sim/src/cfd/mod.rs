@@ -5,3 +5,4 @@
 pub mod flow;
 pub mod grid;
 pub mod pressure;
+pub mod voidfraction;
