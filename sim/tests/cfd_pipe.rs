@@ -49,3 +49,64 @@ fn developed_laminar_flow_is_hagen_poiseuille() {
     }
     println!("w_c/2U = {ratio:.4}, dp/dz / HP = {:.4}", grad / hp);
 }
+
+#[test]
+fn porous_plug_pressure_drop_follows_the_drag_balance() {
+    // A plug of ε = 0.5 and drag coefficient K = 40 1/s over z ∈ [0.03, 0.11] m, fixed
+    // particles (u_s = 0), superficial U = 0.05 m/s. Set II momentum in the plug at steady
+    // state: 0 = −∇p/ρ − K u/ε with interstitial u = U/ε, so Δp = ρ K U L / ε² (tolerance 3 %;
+    // viscous wall friction over the plug is < 1 % of it here).
+    let (d, len, u) = (0.0254, 0.16, 0.05);
+    let grid = PipeGrid::new(d, len, 9);
+    let dx = grid.dx_m;
+    let mut f = Flow::new(
+        grid,
+        FlowParams {
+            density: 1000.0,
+            nu_m2_s: 1e-6,
+            dt_s: 2e-3,
+            pressure_tolerance: 1e-9,
+            theta_min: 0.1,
+        },
+    );
+    f.set_inlet_mean_velocity(u);
+    let (k_drag, eps_plug) = (40.0, 0.5);
+    let n = f.grid.len();
+    let in_plug = |c: usize| {
+        let z = f.grid.centre(c)[2];
+        (0.03..0.11).contains(&z)
+    };
+    let eps: Vec<f64> = (0..n)
+        .map(|c| if in_plug(c) { eps_plug } else { 1.0 })
+        .collect();
+    let ksl: Vec<f64> = (0..n)
+        .map(|c| if in_plug(c) { k_drag } else { 0.0 })
+        .collect();
+    f.set_particles(eps, ksl, vec![[0.0; 3]; n]);
+    while f.time_s() < 1.0 {
+        f.step();
+    }
+    // ∇·(ε u) = 0 to the solver tolerance in every cell.
+    let max_div = (0..n).map(|c| f.divergence(c).abs()).fold(0.0, f64::max);
+    assert!(max_div * dx < 1e-9 * u, "{max_div}");
+    let g = &f.grid;
+    let cell = |z: f64| g.fluid_index(4, 4, (z / dx) as i64).unwrap();
+    let plug_len = (0..g.nz)
+        .filter(|&k| (0.03..0.11).contains(&((k as f64 + 0.5) * dx)))
+        .count() as f64
+        * dx;
+    let dp = (f.p[cell(0.02)] - f.p[cell(0.125)]) * 1000.0;
+    // The inlet velocity is set for the true circle; the cells carry U π R² / A_cells.
+    let u_cells = f.w_inlet;
+    let expect = 1000.0 * k_drag * u_cells * plug_len / (eps_plug * eps_plug);
+    println!("plug Δp = {dp:.2} Pa, drag balance {expect:.2} Pa");
+    assert!(
+        (dp / expect - 1.0).abs() < 0.03,
+        "Δp = {dp} Pa, drag balance {expect} Pa"
+    );
+    // Superficial flow conserved through the plug.
+    let q0 = f.flow_rate(0);
+    for k in 0..g.nz {
+        assert!((f.flow_rate(k) / q0 - 1.0).abs() < 1e-6, "layer {k}");
+    }
+}

@@ -5,8 +5,12 @@
 //! w = 0 exactly on the circle (second-order Dirichlet, Gibou et al. 2002), so the staircase
 //! of the mask does not set the flow's cross-section.
 //!
-//! This is the fluid half of the CFD-DEM without particles (ε = 1): the void fraction and
-//! the coupling forces enter through `eps` and `body_force` in the coupled solver.
+//! With particles the equations are the volume-averaged "Set II" form (pressure gradient
+//! shared by both phases), per unit fluid volume:
+//! ∂u/∂t + (u·∇)u = −∇p/ρ + ν∇²u + K (u_s − u)/ε, with ∇·(ε u) = 0,
+//! where K = Σβ/(ρ V_cell) is the drag coefficient of the particles in a cell and u_s their
+//! β-weighted velocity. The drag is implicit in the predictor; the projection then solves
+//! ∇·(ε a ∇φ) = ∇·(ε u*)/dt with a = 1/(1 + dt K/ε) and corrects u −= dt a ∇φ.
 
 use super::grid::PipeGrid;
 use super::pressure::{PressureOperator, SolveStats};
@@ -39,8 +43,14 @@ pub struct Flow {
     pub w: Vec<f64>,
     /// Kinematic pressure p/ρ at cell centres (m²/s²), 0 at the outlet.
     pub p: Vec<f64>,
-    /// Velocity through the inlet faces (m/s), uniform.
+    /// Velocity through the inlet faces (m/s), uniform (superficial: no particles below).
     pub w_inlet: f64,
+    /// Void fraction ε per cell (1 without particles).
+    pub eps: Vec<f64>,
+    /// Drag coefficient K = Σβ / (ρ V_cell) of the particles in each cell (1/s).
+    pub ksl: Vec<f64>,
+    /// β-weighted particle velocity in each cell (m/s).
+    pub us: Vec<[f64; 3]>,
     nb: Vec<[u32; 6]>,
     /// Wall fraction θ ∈ (0, 1] toward −x, +x, −y, +y for the w faces (1 = fluid neighbour).
     wall_theta: Vec<[f64; 4]>,
@@ -88,6 +98,9 @@ impl Flow {
         }
         let pressure = PressureOperator::new(&grid, |_, _| 1.0);
         Flow {
+            eps: vec![1.0; n],
+            ksl: vec![0.0; n],
+            us: vec![[0.0; 3]; n],
             u: vec![0.0; n],
             v: vec![0.0; n],
             w: vec![0.0; n],
@@ -99,6 +112,42 @@ impl Flow {
             grid,
             params,
             time_s: 0.0,
+        }
+    }
+
+    /// Sets the particle fields (ε, K, u_s per cell) for the next steps and rebuilds the
+    /// pressure operator with D = ε_f a_f.
+    pub fn set_particles(&mut self, eps: Vec<f64>, ksl: Vec<f64>, us: Vec<[f64; 3]>) {
+        self.eps = eps;
+        self.ksl = ksl;
+        self.us = us;
+        let dt = self.params.dt_s;
+        let coef: Vec<[f64; 3]> = (0..self.grid.len())
+            .map(|c| {
+                [0, 1, 2].map(|axis| {
+                    let (e, k) = (self.face(&self.eps, c, axis), self.face(&self.ksl, c, axis));
+                    e / (1.0 + dt * k / e)
+                })
+            })
+            .collect();
+        self.pressure = PressureOperator::new(&self.grid, |c, axis| coef[c][axis]);
+    }
+
+    /// Value of a cell field at the + face of c along `axis` (mean of the two cells; the
+    /// cell's own value on the outlet face).
+    #[inline]
+    fn face(&self, field: &[f64], c: usize, axis: usize) -> f64 {
+        match self.nb[c][2 * axis + 1] {
+            NONE => field[c],
+            x => 0.5 * (field[c] + field[x as usize]),
+        }
+    }
+
+    #[inline]
+    fn face_us(&self, c: usize, axis: usize) -> f64 {
+        match self.nb[c][2 * axis + 1] {
+            NONE => self.us[c][axis],
+            x => 0.5 * (self.us[c][axis] + self.us[x as usize][axis]),
         }
     }
 
@@ -119,7 +168,10 @@ impl Flow {
     pub fn flow_rate(&self, k: usize) -> f64 {
         let a = self.grid.dx_m * self.grid.dx_m;
         let range = k * self.grid.per_layer..(k + 1) * self.grid.per_layer;
-        self.w[range].iter().sum::<f64>() * a
+        range
+            .map(|c| self.face(&self.eps, c, 2) * self.w[c])
+            .sum::<f64>()
+            * a
     }
 
     /// One time step: predictor, then projection. Returns the pressure-solve statistics.
@@ -163,9 +215,17 @@ impl Flow {
             let vbar = self.face_avg_transverse(c, 1);
             let dwdx = self.upwind_diff(&self.w, c, 0, ubar, wc) * inv_dx;
             let dwdy = self.upwind_diff(&self.w, c, 2, vbar, wc) * inv_dx;
-            w_new[c] = wc + dt * (nu * lap - wc * dwdz - ubar * dwdx - vbar * dwdy);
+            let (e, k) = (self.face(&self.eps, c, 2), self.face(&self.ksl, c, 2));
+            let drag = dt * k / e;
+            w_new[c] = (wc
+                + dt * (nu * lap - wc * dwdz - ubar * dwdx - vbar * dwdy)
+                + drag * self.face_us(c, 2))
+                / (1.0 + drag);
             // --- transverse velocities at the +x and +y faces (0 on wall faces).
-            for (vel, out, d) in [(&self.u, &mut u_new, 1usize), (&self.v, &mut v_new, 3usize)] {
+            for (vel, out, d, axis) in [
+                (&self.u, &mut u_new, 1usize, 0usize),
+                (&self.v, &mut v_new, 3, 1),
+            ] {
                 if nbc[d] == NONE {
                     out[c] = 0.0;
                     continue;
@@ -183,7 +243,10 @@ impl Flow {
                 }
                 let wbar = 0.5 * (wc + self.w[nbc[d] as usize]);
                 let dvdz = self.upwind_diff(vel, c, 4, wbar, vc) * inv_dx;
-                out[c] = vc + dt * (nu * lap - wbar * dvdz);
+                let (e, k) = (self.face(&self.eps, c, axis), self.face(&self.ksl, c, axis));
+                let drag = dt * k / e;
+                out[c] = (vc + dt * (nu * lap - wbar * dvdz) + drag * self.face_us(c, axis))
+                    / (1.0 + drag);
             }
         }
         self.u = u_new;
@@ -199,42 +262,49 @@ impl Flow {
         for c in 0..n {
             let nbc = self.nb[c];
             let pc = self.p[c];
+            let a = [0, 1, 2].map(|axis| {
+                let (e, k) = (self.face(&self.eps, c, axis), self.face(&self.ksl, c, axis));
+                dt / (1.0 + dt * k / e)
+            });
             if nbc[1] != NONE {
-                self.u[c] -= dt * (self.p[nbc[1] as usize] - pc) * inv_dx;
+                self.u[c] -= a[0] * (self.p[nbc[1] as usize] - pc) * inv_dx;
             }
             if nbc[3] != NONE {
-                self.v[c] -= dt * (self.p[nbc[3] as usize] - pc) * inv_dx;
+                self.v[c] -= a[1] * (self.p[nbc[3] as usize] - pc) * inv_dx;
             }
-            self.w[c] -= dt
-                * if nbc[5] != NONE {
-                    (self.p[nbc[5] as usize] - pc) * inv_dx
-                } else {
-                    (0.0 - pc) * 2.0 * inv_dx
-                };
+            let grad = if nbc[5] != NONE {
+                (self.p[nbc[5] as usize] - pc) * inv_dx
+            } else {
+                (0.0 - pc) * 2.0 * inv_dx
+            };
+            self.w[c] -= a[2] * grad;
         }
         self.time_s += dt;
         stats
     }
 
-    /// ∇·u of cell c (1/s).
+    /// ∇·(ε u) of cell c (1/s).
     pub fn divergence(&self, c: usize) -> f64 {
         let nbc = self.nb[c];
+        let flux =
+            |axis: usize, cell: usize, vel: &[f64]| self.face(&self.eps, cell, axis) * vel[cell];
         let u_w = if nbc[0] == NONE {
             0.0
         } else {
-            self.u[nbc[0] as usize]
+            flux(0, nbc[0] as usize, &self.u)
         };
         let v_s = if nbc[2] == NONE {
             0.0
         } else {
-            self.v[nbc[2] as usize]
+            flux(1, nbc[2] as usize, &self.v)
         };
         let w_b = if nbc[4] == NONE {
             self.w_inlet
         } else {
-            self.w[nbc[4] as usize]
+            flux(2, nbc[4] as usize, &self.w)
         };
-        (self.u[c] - u_w + self.v[c] - v_s + self.w[c] - w_b) / self.grid.dx_m
+        (flux(0, c, &self.u) - u_w + flux(1, c, &self.v) - v_s + flux(2, c, &self.w) - w_b)
+            / self.grid.dx_m
     }
 
     /// Transverse velocity (axis 0: u, 1: v) averaged to the +z face of c.
