@@ -57,6 +57,8 @@ pub fn run(args: &BenchArgs) -> CliResult {
 #[derive(Debug, Clone, Copy)]
 struct Reference {
     us_per_step: f64,
+    /// Spheres ("atoms") in the timed run: insert/pack may place fewer than asked.
+    atoms: usize,
     z_max_m: Option<f64>,
     z_mean_m: Option<f64>,
 }
@@ -135,9 +137,12 @@ fn dem(a: &DemBenchArgs) -> CliResult {
         for (label, np) in runs {
             match liggghts(&path, np, steps, timed_steps) {
                 Ok(r) => {
+                    let per_element = base.shape.spheres() as f64;
                     println!(
-                        "LIGGGHTS {label}: {:.1} µs/step, z_max {}, z_mean {}",
+                        "LIGGGHTS {label}: {:.1} µs/step with {} spheres, {:.2} M {unit}-steps/s, z_max {}, z_mean {}",
                         r.us_per_step,
+                        r.atoms,
+                        r.atoms as f64 / per_element / r.us_per_step,
                         r.z_max_m.map_or("-".into(), |z| format!("{z:.4} m")),
                         r.z_mean_m.map_or("-".into(), |z| format!("{z:.4} m"))
                     );
@@ -152,9 +157,12 @@ fn dem(a: &DemBenchArgs) -> CliResult {
             }
         }
         if let (Some((t, ours)), Some((label, r))) = (best_ours, best_ref) {
+            let theirs = r.atoms as f64 / base.shape.spheres() as f64 / r.us_per_step * 1e6;
             println!(
-                "ratio: fluidbed ({t} threads) is {:.2}× faster per step than LIGGGHTS ({label})",
-                r.us_per_step / ours.us_per_step
+                "ratio: fluidbed ({t} threads) is {:.2}× faster per step and {:.2}× in {unit}-steps/s than LIGGGHTS ({label}; it placed {} {unit}s)",
+                r.us_per_step / ours.us_per_step,
+                ours.element_steps_per_s / theirs,
+                r.atoms / base.shape.spheres().max(1)
             );
             if let Some(z) = r.z_max_m {
                 println!(
@@ -225,6 +233,7 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
     let mut header: Vec<&str> = vec![];
     let mut zmax = None;
     let mut zavg = None;
+    let mut atoms = 0;
     for line in log.lines() {
         let w: Vec<&str> = line.split_whitespace().collect();
         if w.first() == Some(&"Step") {
@@ -236,6 +245,7 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
             let n: u64 = w.get(8)?.parse().ok()?;
             if n == timed {
                 us = Some(t * 1e6 / n as f64);
+                atoms = w.get(11).and_then(|a| a.parse().ok()).unwrap_or(0);
             }
             header.clear();
             continue;
@@ -243,8 +253,8 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
         if !header.is_empty() && w.len() == header.len() && w[0].parse::<u64>().is_ok() {
             for (h, v) in header.iter().zip(&w) {
                 match *h {
-                    "c_zmax" => zmax = v.parse().ok(),
-                    "c_zavg" => zavg = v.parse().ok(),
+                    "c_zmax" | "zmax" => zmax = v.parse().ok(),
+                    "c_zavg" | "zavg" => zavg = v.parse().ok(),
                     _ => {}
                 }
             }
@@ -252,6 +262,7 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
     }
     Some(Reference {
         us_per_step: us?,
+        atoms,
         z_max_m: zmax,
         z_mean_m: zavg,
     })
@@ -263,10 +274,11 @@ mod tests {
 
     #[test]
     fn reads_a_liggghts_log() {
-        let log = "Step Atoms KinEng c_rke c_zmax c_zavg CPU \n  300001 600 1e-9 1e-10 0.1333 0.0670 30.1 \nLoop time of 2.032 on 1 procs for 20000 steps with 600 atoms\n";
+        let log = "    Step    Atoms  KinEng  rke  zmax  zavg  CPU \n  300001 600 1e-9 1e-10 0.1333 0.0670 30.1 \nLoop time of 2.032 on 1 procs for 20000 steps with 600 atoms, finish time x\n";
         let r = parse_log(log, 20000).unwrap();
         assert!((r.us_per_step - 101.6).abs() < 1e-9);
         assert_eq!(r.z_max_m, Some(0.1333));
         assert_eq!(r.z_mean_m, Some(0.0670));
+        assert_eq!(r.atoms, 600);
     }
 }
