@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run a case (DEM; the fluid comes with the CFD solver) and write a run directory.
+    /// Run a case — CFD-DEM, or dry DEM with fluid.enabled=false — and write a run directory.
     Simulate(simulate::SimulateArgs),
     /// Print a camera preset as camera.toml.
     Camera(camera::CameraArgs),

@@ -48,7 +48,10 @@ pub fn run(args: &SimulateArgs) -> CliResult {
     let summary = sim
         .run_to_dir(&args.out, &to_toml(&case), &mut |p| {
             pb.set_position((p.time_s * 1000.0).round() as u64);
-            pb.set_message(format!("bed {:.4} m", p.bed.height_m));
+            let dp = p
+                .pressure_drop_pa
+                .map_or(String::new(), |d| format!(", Δp {d:.0} Pa"));
+            pb.set_message(format!("bed {:.4} m{dp}", p.bed.height_m));
         })
         .map_err(sim_error)?;
     pb.finish_and_clear();

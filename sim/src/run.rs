@@ -3,6 +3,7 @@
 
 use crate::bed::{measure_bed, BedMeasure};
 use crate::case::Case;
+use crate::coupling::Coupling;
 use crate::dem::clump::ClumpTemplate;
 use crate::dem::contact::ContactMaterial;
 use crate::dem::insert::{insert_random, InsertRegion};
@@ -90,6 +91,8 @@ pub fn dem_params(case: &Case, threads: usize) -> DemParams {
 pub struct Simulation {
     pub case: Case,
     pub dem: DemState,
+    /// The fluid, when `fluid.enabled`.
+    pub fluid: Option<Coupling>,
 }
 
 /// What the caller is told at every output.
@@ -98,6 +101,8 @@ pub struct Progress {
     pub time_s: f64,
     pub end_s: f64,
     pub bed: BedMeasure,
+    /// Pressure drop less hydrostatic (Pa), when there is a fluid.
+    pub pressure_drop_pa: Option<f64>,
     pub wall_s: f64,
 }
 
@@ -112,11 +117,6 @@ pub struct RunSummary {
 impl Simulation {
     /// Builds the DEM of `case` and inserts its elements (seeded, without overlap).
     pub fn new(case: &Case, threads: usize) -> Result<Self, SimError> {
-        if case.fluid.enabled {
-            return Err(SimError::Unsupported(
-                "this build has no fluid solver yet: set fluid.enabled = false (e.g. --set fluid.enabled=false) for a dry DEM run".into(),
-            ));
-        }
         let p = &case.particles;
         let mut dem = DemState::new(dem_params(case, threads));
         let tpl = ClumpTemplate::new(p.shape, p.sphere_diameter_m, p.density, p.bent_angle_deg);
@@ -136,11 +136,32 @@ impl Simulation {
         for pl in placed {
             dem.add_body(t, pl.pos, pl.quat, Vector3::zeros(), Vector3::zeros());
         }
+        let fluid = case.fluid.enabled.then(|| Coupling::new(case));
         dem.refresh();
         Ok(Simulation {
             case: case.clone(),
             dem,
+            fluid,
         })
+    }
+
+    /// Inlet mean velocity at time `t_s`: still liquid while settling, then a linear ramp
+    /// to U over `fluid.ramp_s` (paper: 1 s).
+    pub fn inlet_velocity(&self, t_s: f64) -> f64 {
+        let f = &self.case.fluid;
+        let since = t_s - self.case.time.settle_s;
+        if since <= 0.0 {
+            0.0
+        } else if since >= f.ramp_s || f.ramp_s == 0.0 {
+            f.superficial_velocity_m_s
+        } else {
+            f.superficial_velocity_m_s * since / f.ramp_s
+        }
+    }
+
+    /// Pressure drop over the pipe less the hydrostatic part (Pa), when there is a fluid.
+    pub fn pressure_drop_pa(&self) -> Option<f64> {
+        self.fluid.as_ref().map(Coupling::pressure_drop_pa)
     }
 
     /// Current bed height and packing.
@@ -153,9 +174,20 @@ impl Simulation {
         )
     }
 
-    /// Advances `n` DEM steps.
+    /// Advances `n` DEM steps, exchanging with the fluid every `time.coupling_interval`.
     pub fn advance(&mut self, n: u64) {
+        let every = self.case.time.coupling_interval.max(1) as u64;
         for _ in 0..n {
+            if self.fluid.is_some() {
+                let u_in = self.inlet_velocity(self.dem.time_s);
+                if let Some(fluid) = self.fluid.as_mut() {
+                    if self.dem.steps.is_multiple_of(every) {
+                        fluid.exchange(&mut self.dem, u_in);
+                    } else {
+                        fluid.apply_forces(&mut self.dem);
+                    }
+                }
+            }
             self.dem.step();
         }
     }
@@ -221,7 +253,7 @@ impl Simulation {
         let end_s = c.time.end_s;
         let mut out = RunWriter::create(dir, case_toml, c.output.vtk, c.output.spheres_csv)?;
         let mut bed = self.bed();
-        out.write_frame(&self.dem, kind, &bed, None)?;
+        out.write_frame(&self.dem, kind, &bed, self.pressure_drop_pa())?;
         let mut done = 0;
         while done < total {
             let n = every.min(total - done);
@@ -229,11 +261,13 @@ impl Simulation {
             done += n;
             self.check_health()?;
             bed = self.bed();
-            out.write_frame(&self.dem, kind, &bed, None)?;
+            let dp = self.pressure_drop_pa();
+            out.write_frame(&self.dem, kind, &bed, dp)?;
             progress(&Progress {
                 time_s: self.dem.time_s,
                 end_s,
                 bed,
+                pressure_drop_pa: dp,
                 wall_s: start.elapsed().as_secs_f64(),
             });
         }

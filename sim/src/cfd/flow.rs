@@ -151,6 +151,38 @@ impl Flow {
         }
     }
 
+    /// Interstitial fluid velocity at the centre of cell c (mean of its two faces per axis).
+    pub fn cell_velocity(&self, c: usize) -> [f64; 3] {
+        let nbc = self.nb[c];
+        let below = |d: usize, vel: &[f64], wall: f64| match nbc[d] {
+            NONE => wall,
+            x => vel[x as usize],
+        };
+        [
+            0.5 * (self.u[c] + below(0, &self.u, 0.0)),
+            0.5 * (self.v[c] + below(2, &self.v, 0.0)),
+            0.5 * (self.w[c] + below(4, &self.w, self.w_inlet)),
+        ]
+    }
+
+    /// Pressure gradient ∂(p/ρ)/∂(x, y, z) at the centre of cell c (m/s²), central where both
+    /// neighbours are fluid, one-sided otherwise (0 across the wall).
+    pub fn pressure_gradient(&self, c: usize) -> [f64; 3] {
+        let nbc = self.nb[c];
+        let dx = self.grid.dx_m;
+        let pc = self.p[c];
+        [0, 1, 2].map(|axis| {
+            let (m, p) = (nbc[2 * axis], nbc[2 * axis + 1]);
+            match (m, p) {
+                (NONE, NONE) => 0.0,
+                (NONE, x) => (self.p[x as usize] - pc) / dx,
+                (_, NONE) if axis == 2 => (0.0 - pc) * 2.0 / dx, // outlet face at p = 0
+                (x, NONE) => (pc - self.p[x as usize]) / dx,
+                (a, b) => (self.p[b as usize] - self.p[a as usize]) / (2.0 * dx),
+            }
+        })
+    }
+
     /// Simulated time (s).
     pub fn time_s(&self) -> f64 {
         self.time_s

@@ -105,6 +105,8 @@ impl RunWriter {
             bed.bulk_fraction,
             dem.kinetic_energy()
         )?;
+        // bed.csv.part is small: keep it current so a long run can be watched.
+        self.bed.flush()?;
         if self.vtk {
             let spheres: Vec<VtpSphere> = (0..dem.sphere_count())
                 .map(|k| VtpSphere {

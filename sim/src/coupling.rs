@@ -1,0 +1,154 @@
+//! CFD-DEM coupling (ARCHITECTURE.md §5, CFDEM's sequence, cfd-dem-anchors.md §1.2): every
+//! `coupling_interval` DEM steps the spheres' void fraction and drag coefficients go to the
+//! fluid (big-particle spreading), the fluid takes one step of `coupling_interval × dem_dt`,
+//! and the fluid forces go back to the spheres. Between exchanges the drag is re-evaluated
+//! every DEM step with the sphere's current velocity, F = β (u_f − u_p) (CFDEM's implicit
+//! drag), while β, u_f and the pressure-gradient force are held.
+//!
+//! Forces on a sphere (Set II): Di Felice drag; −V ∇p of the dynamic pressure; buoyancy
+//! ρ_f V g (the fluid solve carries no hydrostatic part). Not yet modelled: the viscous-stress
+//! force (small at Re_p ~ 10³) and added mass.
+
+use crate::case::Case;
+use crate::cfd::flow::{Flow, FlowParams};
+use crate::cfd::grid::PipeGrid;
+use crate::cfd::voidfraction::{BigParticle, VoidFraction};
+use crate::dem::DemState;
+use crate::drag::{dallavalle_cd, di_felice_chi};
+use nalgebra::Vector3;
+
+/// The fluid and what it exchanges with the DEM.
+#[derive(Debug, Clone)]
+pub struct Coupling {
+    pub flow: Flow,
+    pub void_fraction: VoidFraction,
+    pub model: BigParticle,
+    rho_f: f64,
+    mu_f: f64,
+    /// Drag coefficient β (kg/s) and fluid velocity per sphere, held between exchanges.
+    beta: Vec<f64>,
+    u_fluid: Vec<Vector3<f64>>,
+    /// Buoyancy + pressure-gradient force per sphere (N).
+    static_force: Vec<Vector3<f64>>,
+}
+
+impl Coupling {
+    pub fn new(case: &Case) -> Self {
+        let grid = PipeGrid::new(
+            case.pipe.diameter_m,
+            case.pipe.length_m,
+            case.cfd.cells_across,
+        );
+        let params = FlowParams {
+            density: case.fluid.density,
+            nu_m2_s: case.fluid.viscosity / case.fluid.density,
+            dt_s: case.time.dem_dt_s * case.time.coupling_interval as f64,
+            pressure_tolerance: case.cfd.pressure_tolerance,
+            theta_min: 0.1,
+        };
+        Coupling {
+            flow: Flow::new(grid, params),
+            void_fraction: VoidFraction::default(),
+            model: BigParticle {
+                alpha_min: case.cfd.void_fraction_min,
+                ..BigParticle::default()
+            },
+            rho_f: case.fluid.density,
+            mu_f: case.fluid.viscosity,
+            beta: Vec::new(),
+            u_fluid: Vec::new(),
+            static_force: Vec::new(),
+        }
+    }
+
+    /// One exchange: void fraction and drag to the fluid, one fluid step with inlet mean
+    /// velocity `u_inlet`, fluid forces back to the spheres.
+    pub fn exchange(&mut self, dem: &mut DemState, u_inlet: f64) {
+        let s = &dem.spheres;
+        let n = s.pos.len();
+        let grid = &self.flow.grid;
+        self.void_fraction
+            .compute(grid, &self.model, &s.pos, &s.radius);
+        let ncell = grid.len();
+        let vcell = grid.cell_volume();
+        let mut ksl = vec![0.0; ncell];
+        let mut us_sum = vec![[0.0; 3]; ncell];
+        self.beta.resize(n, 0.0);
+        self.u_fluid.resize(n, Vector3::zeros());
+        self.static_force.resize(n, Vector3::zeros());
+        for k in 0..n {
+            let cells = self.void_fraction.cells_of(k);
+            let inv = 1.0 / cells.len().max(1) as f64;
+            let mut eps = 0.0;
+            let mut uf = Vector3::zeros();
+            let mut grad = Vector3::zeros();
+            for &c in cells {
+                let c = c as usize;
+                eps += self.void_fraction.eps[c];
+                uf += Vector3::from(self.flow.cell_velocity(c));
+                grad += Vector3::from(self.flow.pressure_gradient(c));
+            }
+            // CFDEM clamps the drag's void fraction to [0.3, 1].
+            let eps = (eps * inv).clamp(0.3, 1.0);
+            uf *= inv;
+            grad *= inv;
+            let d = 2.0 * s.radius[k];
+            let ur = (uf - s.vel[k]).norm();
+            let re = (self.rho_f * d * eps * ur / self.mu_f).max(1e-6);
+            let area = std::f64::consts::PI * d * d / 4.0;
+            let beta = 0.5
+                * dallavalle_cd(re)
+                * self.rho_f
+                * area
+                * eps
+                * eps
+                * ur
+                * eps.powf(-di_felice_chi(re));
+            self.beta[k] = beta;
+            self.u_fluid[k] = uf;
+            let vol = std::f64::consts::PI * d * d * d / 6.0;
+            // −V ∇p (p = ρ × kinematic pressure) and buoyancy ρ_f V g.
+            self.static_force[k] =
+                -grad * (vol * self.rho_f) - dem.params.gravity * (self.rho_f * vol);
+            for &c in cells {
+                let c = c as usize;
+                ksl[c] += beta * inv / (self.rho_f * vcell);
+                for (sum, v) in us_sum[c].iter_mut().zip(s.vel[k].iter()) {
+                    *sum += beta * inv * v;
+                }
+            }
+        }
+        let us: Vec<[f64; 3]> = (0..ncell)
+            .map(|c| {
+                let b = ksl[c] * self.rho_f * vcell;
+                if b > 0.0 {
+                    us_sum[c].map(|v| v / b)
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        self.flow
+            .set_particles(self.void_fraction.eps.clone(), ksl, us);
+        self.flow.set_inlet_mean_velocity(u_inlet);
+        self.flow.step();
+        self.apply_forces(dem);
+    }
+
+    /// Sets each sphere's external force from the held β, u_f and static force, with the
+    /// sphere's current velocity.
+    pub fn apply_forces(&self, dem: &mut DemState) {
+        let s = &mut dem.spheres;
+        for k in 0..s.pos.len().min(self.beta.len()) {
+            s.ext_force[k] = (self.u_fluid[k] - s.vel[k]) * self.beta[k] + self.static_force[k];
+        }
+    }
+
+    /// Dynamic pressure difference between the inlet layer and the outlet (Pa): the bed's
+    /// buoyant weight per cross-section once fluidized.
+    pub fn pressure_drop_pa(&self) -> f64 {
+        let g = &self.flow.grid;
+        let mean_bottom = self.flow.p[..g.per_layer].iter().sum::<f64>() / g.per_layer as f64;
+        mean_bottom * self.rho_f
+    }
+}
