@@ -2,3 +2,10 @@
 //! linking, velocities and the θ / bed analysis (ARCHITECTURE.md §1, §6).
 
 pub mod camera;
+pub mod detect;
+pub mod frames;
+pub mod link;
+pub mod preview;
+pub mod tracker;
+pub mod tracks;
+pub mod velocity;
