@@ -42,10 +42,10 @@ impl DetectParams {
     pub fn new(diameter_px: f64) -> Self {
         DetectParams {
             diameter_px,
-            min_separation: 0.7,
+            min_separation: 0.5,
             rays: 32,
-            min_rim_fraction: 0.35,
-            min_vote: 0.2,
+            min_rim_fraction: 0.25,
+            min_vote: 0.08,
         }
     }
 
@@ -82,6 +82,9 @@ pub struct BeadModel {
     pub noise: f32,
     /// Typical bead vote (rim contrast × rim length), from the sample frames.
     pub vote_ref: f32,
+    /// Apparent outline radius (px) of well-seen beads in the sample frames: a prior for beads
+    /// whose rim is seen from one side only.
+    pub rim_radius: f64,
 }
 
 impl BeadModel {
@@ -105,8 +108,10 @@ impl BeadModel {
             profile: background_profile(frames, polarity, horizontal),
             noise,
             vote_ref: 0.0,
+            rim_radius: params.radius(),
         };
         model.vote_ref = model.measure_vote_ref(frames, params);
+        model.rim_radius = model.measure_rim_radius(frames, params);
         Some(model)
     }
 
@@ -141,6 +146,21 @@ impl BeadModel {
         }
         peaks.sort_by(f32::total_cmp);
         peaks[peaks.len() * 4 / 5].max(floor)
+    }
+
+    fn measure_rim_radius(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f64 {
+        let mut ws = Workspace::default();
+        let mut radii: Vec<f64> = frames
+            .iter()
+            .flat_map(|f| ws.detect(f, self, params))
+            .filter(|d| d.rim_fraction >= 0.75)
+            .map(|d| d.radius)
+            .collect();
+        if radii.len() < 5 {
+            return params.radius();
+        }
+        let mid = radii.len() / 2;
+        *radii.select_nth_unstable_by(mid, f64::total_cmp).1
     }
 
     /// Background at row `y` and column `x` (px, fractional).
@@ -216,6 +236,7 @@ fn choose_polarity(
             profile: background_profile(frames, polarity, horizontal),
             noise,
             vote_ref: 0.0,
+            rim_radius: params.radius(),
         };
         let floor = model.vote_floor(params);
         let mut total = 0.0f64;
@@ -250,6 +271,9 @@ pub struct Workspace {
     profile: Vec<f32>,
     ray_r: Vec<f64>,
     ray_w: Vec<f64>,
+    used: Vec<(f64, f64)>,
+    edges: Vec<(usize, f64, f64, f64)>,
+    hist: Vec<f64>,
     ray_c: Vec<(f64, f64)>,
     disc: Vec<(i32, i32)>,
     disc_r: f64,
@@ -353,12 +377,13 @@ impl Workspace {
         }
     }
 
-    /// Separable binomial [1 4 6 4 1]/16 on the accumulator.
+    /// Separable binomial [1 4 6 4 1]/6 on the accumulator: unit weight at the centre, so a
+    /// peak's value is about the bead's total vote, not a density.
     fn smooth(&mut self, (h, w): (usize, usize)) {
         let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
         self.tmp.clear();
         self.tmp.resize(hw * hh, 0.0);
-        let k = [1.0 / 16.0, 4.0 / 16.0, 6.0 / 16.0, 4.0 / 16.0, 1.0 / 16.0];
+        let k = [1.0 / 6.0, 4.0 / 6.0, 1.0, 4.0 / 6.0, 1.0 / 6.0];
         for r in 0..hh {
             let src = &self.acc[r * hw..(r + 1) * hw];
             let dst = &mut self.tmp[r * hw..(r + 1) * hw];
@@ -443,6 +468,11 @@ impl Workspace {
     }
 
     /// Refines one candidate on its rim; `None` when too little rim is seen.
+    ///
+    /// Every strong inside→outside drop on every ray is a rim candidate (a shaded bead's
+    /// terminator, a neighbour's highlight and the true outline all give drops); the circle
+    /// through the most of them (a small Hough search around the vote) picks the outline, and
+    /// a robust least-squares fit on the drops nearest that circle refines it.
     fn refine(
         &mut self,
         img: &Array2<f32>,
@@ -453,53 +483,87 @@ impl Workspace {
         let radius = params.radius();
         let n = params.rays.max(8);
         self.ensure_rays(n, radius);
-        let half = (0.25 * radius).max(3.5);
-        let step = 0.5;
-        let ns = (2.0 * half / step).round() as usize + 1;
-        let min_step = (5.0 * 0.7 * model.noise).max(0.3 * model.rim_ref(params));
+        let min_step = f64::from((5.0 * 0.7 * model.noise).max(0.15 * model.rim_ref(params)));
         let min_rays = ((params.min_rim_fraction * n as f64).ceil() as usize).max(6);
-        let (mut cx, mut cy) = start;
-        let mut fit = None;
-        for _ in 0..3 {
+        // 1. Wide search from the vote: all drops within ±(SEARCH_PX + 15 %) of the radius.
+        let (x0, y0) = start;
+        let lo = (0.85 * radius - SEARCH_PX).max(1.0);
+        let hi = 1.15 * radius + SEARCH_PX;
+        self.edges.clear();
+        for k in 0..n {
+            let dir = self.ray_c[k];
+            let edges = &mut self.edges;
+            ray_drops(
+                img,
+                model,
+                (x0, y0),
+                dir,
+                (lo, hi),
+                min_step,
+                &mut self.profile,
+                |r, st| {
+                    edges.push((k, x0 + r * dir.0, y0 + r * dir.1, st));
+                },
+            );
+        }
+        let (mut cx, mut cy, mut rho) = consensus(&self.edges, (x0, y0), radius, &mut self.hist)?;
+        // 2. Rays from the consensus centre; on each the drop nearest the circle; robust fit.
+        let mut inliers = 0;
+        for pass in 0..3 {
+            let near = if pass == 0 { NEAR_PX } else { FINAL_NEAR_PX };
             self.ray_r.clear();
             self.ray_w.clear();
-            let mut used = Vec::with_capacity(n);
+            self.used.clear();
             for k in 0..n {
-                let (c, s) = self.ray_c[k];
-                if let Some((r, strength)) = rim_on_ray(
+                let dir = self.ray_c[k];
+                let mut best: Option<(f64, f64)> = None;
+                ray_drops(
                     img,
                     model,
                     (cx, cy),
-                    (c, s),
-                    radius - half,
-                    step,
-                    ns,
+                    dir,
+                    (rho - NEAR_PX - 1.0, rho + NEAR_PX + 1.0),
+                    min_step,
                     &mut self.profile,
-                ) {
-                    if strength >= f64::from(min_step) {
-                        self.ray_r.push(r);
-                        self.ray_w.push(strength);
-                        used.push(k);
-                    }
+                    |r, st| {
+                        if (r - rho).abs() <= near
+                            && best.is_none_or(|(br, _)| (r - rho).abs() < (br - rho).abs())
+                        {
+                            best = Some((r, st));
+                        }
+                    },
+                );
+                let clean = best
+                    .and_then(|(r, _)| clean_step(&self.profile, rho - NEAR_PX - 2.0, r, min_step))
+                    .filter(|(r, _)| (r - rho).abs() <= near);
+                let pick = match (clean, best) {
+                    (Some((r, st)), _) => Some((r, st)),
+                    (None, Some((r, st))) => Some((r, UNCLEAN_WEIGHT * st)),
+                    (None, None) => None,
+                };
+                if let Some((r, st)) = pick {
+                    self.ray_r.push(r);
+                    self.ray_w.push(st);
+                    self.used.push(dir);
                 }
             }
-            if used.len() < min_rays {
+            if self.used.len() < min_rays {
                 return None;
             }
-            let dirs: Vec<(f64, f64)> = used.iter().map(|&k| self.ray_c[k]).collect();
-            let (dx, dy, rho, inliers) = robust_circle(&dirs, &self.ray_r, &self.ray_w)?;
-            if inliers < min_rays {
+            let (dx, dy, r, inl) =
+                robust_circle(&self.used, &self.ray_r, &self.ray_w, model.rim_radius)?;
+            if inl < min_rays || dx.hypot(dy) > if pass == 0 { SEARCH_PX } else { NEAR_PX } {
                 return None;
             }
             cx += dx;
             cy += dy;
-            fit = Some((rho, inliers));
-            if dx * dx + dy * dy < 0.01 {
+            rho = r;
+            inliers = inl;
+            if pass > 0 && dx * dx + dy * dy < 0.0025 {
                 break;
             }
         }
-        let (rho, inliers) = fit?;
-        if !(0.75 * radius..=1.25 * radius).contains(&rho) {
+        if !(0.8 * radius..=1.2 * radius).contains(&rho) {
             return None;
         }
         let (h, w) = img.dim();
@@ -524,6 +588,132 @@ impl Workspace {
             rim_fraction: inliers as f64 / n as f64,
         })
     }
+}
+
+/// How far (px) beyond ±15 % of the radius the first search looks for the rim, and how far
+/// the consensus centre may lie from the vote.
+const SEARCH_PX: f64 = 3.0;
+/// Half-width (px) of the band around the consensus circle in which a ray's drop counts.
+const NEAR_PX: f64 = 1.5;
+/// The same band in the later passes, once the circle is close.
+const FINAL_NEAR_PX: f64 = 0.75;
+
+/// Weight, relative to a clean step, of a ray whose outline is only a drop or rise among
+/// other structure (a touching neighbour, a bead behind).
+const UNCLEAN_WEIGHT: f64 = 0.25;
+
+/// The outline along a ray where it is a clean step from the bead to a flat, darker outside
+/// (a gap, the tube, a dimmer bead behind): the integral of the profile normalised between
+/// the outside level and the bead's level extrapolated from just inside (so the limb's
+/// darkening does not pull it in), which puts an anti-aliased step exactly at its edge
+/// whatever its height. `prof` holds samples every 0.5 px from radius `r0`; `rho` is where
+/// the step's steepest part lies on this ray. Returns (radius, step height).
+fn clean_step(prof: &[f32], r0: f64, rho: f64, min_step: f64) -> Option<(f64, f64)> {
+    const STEP: f64 = 0.5;
+    let at = |r: f64| {
+        let j = ((r - r0) / STEP).round();
+        (j >= 0.0 && (j as usize) < prof.len()).then(|| f64::from(prof[j as usize]))
+    };
+    let (l1, l2) = (at(rho - 1.5)?, at(rho - 2.5)?);
+    let (o1, o2) = (at(rho + 2.0)?, at(rho + 2.5)?);
+    let out = 0.5 * (o1 + o2);
+    let step = l1 - out;
+    if step < min_step || (o1 - o2).abs() > 0.25 * step || l2 < l1 - 0.5 * step {
+        return None;
+    }
+    let slope = (l2 - l1).clamp(0.0, 0.3 * step);
+    let base = r0 + STEP * ((rho - r0) / STEP).round();
+    let rho = base;
+    let mut r_e = rho - 1.25;
+    for j in 0..8 {
+        let r = rho - 1.0 + STEP * f64::from(j);
+        let inside = l1 - slope * (r - (rho - 1.5));
+        let w = ((at(r)? - out) / (inside - out)).clamp(0.0, 1.0);
+        r_e += w * STEP;
+    }
+    Some((r_e, step))
+}
+
+/// Edges more than this far (px) inside a candidate circle count against it …
+const INSIDE_PX: f64 = 1.5;
+/// … with this weight each (a rim edge on the circle counts 1).
+const INSIDE_PENALTY: f64 = 0.2;
+
+/// The circle (centre, radius) through the most rim candidates `(ray, x, y, strength)`: a
+/// coarse-to-fine search of centres within `SEARCH_PX` of `start`, radii within ±20 % of
+/// `radius`, each candidate voting with a triangular weight for the radius it implies.
+fn consensus(
+    edges: &[(usize, f64, f64, f64)],
+    start: (f64, f64),
+    radius: f64,
+    hist: &mut Vec<f64>,
+) -> Option<(f64, f64, f64)> {
+    if edges.len() < 6 {
+        return None;
+    }
+    const BIN: f64 = 0.25;
+    let r_lo = 0.8 * radius;
+    let nb = ((0.4 * radius) / BIN).ceil() as usize + 1;
+    // Edges well inside a circle (sharp steps across its disc) speak against it: the true
+    // outline has only the bead's smooth shading inside.
+    let inside_bins = (INSIDE_PX / BIN).round() as usize;
+    let score = |cx: f64, cy: f64, hist: &mut Vec<f64>| {
+        hist.clear();
+        hist.resize(nb + 2, 0.0);
+        let mut below = 0.0;
+        for &(_, x, y, _) in edges {
+            let r = (x - cx).hypot(y - cy);
+            let b = (r - r_lo) / BIN;
+            if b < -1.0 {
+                below += 1.0;
+                continue;
+            }
+            if b >= nb as f64 {
+                continue;
+            }
+            // Linear split between the two nearest bins, bins offset by one for b < 0.
+            let f = b + 1.0;
+            let i = f.floor() as usize;
+            let t = f - i as f64;
+            hist[i] += 1.0 - t;
+            hist[i + 1] += t;
+        }
+        // Bins 3 wide (±0.375 px … ±0.625 px): a triangular window over radius.
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        let mut inside = below;
+        for i in 1..=nb {
+            if i > inside_bins {
+                inside += hist[i - 1 - inside_bins];
+            }
+            let v = 0.5 * hist[i - 1] + hist[i] + 0.5 * hist[i + 1] - INSIDE_PENALTY * inside;
+            if v > best.0 {
+                best = (v, r_lo + (i as f64 - 1.0) * BIN);
+            }
+        }
+        best
+    };
+    let mut best = (f64::NEG_INFINITY, start.0, start.1, radius);
+    let coarse = SEARCH_PX as i32;
+    for iy in -coarse..=coarse {
+        for ix in -coarse..=coarse {
+            let (cx, cy) = (start.0 + f64::from(ix), start.1 + f64::from(iy));
+            let (v, r) = score(cx, cy, hist);
+            if v > best.0 {
+                best = (v, cx, cy, r);
+            }
+        }
+    }
+    let (bx, by) = (best.1, best.2);
+    for iy in -2..=2 {
+        for ix in -2..=2 {
+            let (cx, cy) = (bx + 0.25 * f64::from(ix), by + 0.25 * f64::from(iy));
+            let (v, r) = score(cx, cy, hist);
+            if v > best.0 {
+                best = (v, cx, cy, r);
+            }
+        }
+    }
+    Some((best.1, best.2, best.3))
 }
 
 /// Keeps items (sorted strongest first) that lie at least `sep` from every stronger kept one.
@@ -559,53 +749,86 @@ fn sample(img: &Array2<f32>, model: &BeadModel, x: f64, y: f64) -> Option<f32> {
     Some(model.sign() * (v - model.background(x, y)))
 }
 
-/// Sub-pixel radius of the steepest inside→outside drop along one ray and its step height.
+/// Calls `found(r, step)` for every strong inside→outside drop along one ray between radii
+/// `lo..hi`: local maxima of the 2-px drop D_j = (P[j−2] + P[j−1]) − (P[j+1] + P[j+2]) of the
+/// profile P sampled every 0.5 px, at least `min_step` high and `DROP_FRACTION` of the ray's
+/// strongest, at sub-sample radius (parabola through the maximum). Rays leaving the picture
+/// give nothing.
 #[allow(clippy::too_many_arguments)]
-fn rim_on_ray(
+fn ray_drops(
     img: &Array2<f32>,
     model: &BeadModel,
     (cx, cy): (f64, f64),
     (c, s): (f64, f64),
-    r0: f64,
-    step: f64,
-    ns: usize,
+    (lo, hi): (f64, f64),
+    min_step: f64,
     prof: &mut Vec<f32>,
-) -> Option<(f64, f64)> {
+    mut found: impl FnMut(f64, f64),
+) {
+    const STEP: f64 = 0.5;
+    let r0 = lo - 2.0 * STEP;
+    let ns = ((hi - lo) / STEP).ceil() as usize + 5;
     prof.clear();
     for j in 0..ns {
-        let r = r0 + step * j as f64;
-        prof.push(sample(img, model, cx + r * c, cy + r * s)?);
-    }
-    // Drop across 2 px between 1-px means: D_j = (P[j-2]+P[j-1]) - (P[j+1]+P[j+2]).
-    let d = |j: usize| f64::from((prof[j - 2] + prof[j - 1]) - (prof[j + 1] + prof[j + 2]));
-    let (mut best, mut bj) = (f64::NEG_INFINITY, 0);
-    for j in 2..ns - 2 {
-        let v = d(j);
-        if v > best {
-            best = v;
-            bj = j;
+        let r = r0 + STEP * j as f64;
+        match sample(img, model, cx + r * c, cy + r * s) {
+            Some(v) => prof.push(v),
+            None => return,
         }
     }
-    if bj < 3 || bj > ns - 4 {
-        return None; // the steepest drop is at the window's edge: no rim in the window
+    // |D|: the outline of a bead against a darker background or a darker neighbour is a drop,
+    // against a brighter touching neighbour a rise.
+    let d = |j: usize| f64::from((prof[j - 2] + prof[j - 1]) - (prof[j + 1] + prof[j + 2])).abs();
+    let strongest = (2..ns - 2).map(d).fold(0.0, f64::max);
+    let floor = (2.0 * min_step).max(DROP_FRACTION * strongest);
+    for j in 3..ns - 3 {
+        let m = d(j);
+        if m < floor || m < d(j - 1) || m <= d(j + 1) {
+            continue;
+        }
+        // A rim is sharp: nearly all of the change over ±2.5 px happens within ±1 px. A
+        // terminator or a limb's shading is a ramp and fails this.
+        let wide = (j.checked_sub(5).map(|a| prof[a]), prof.get(j + 5).copied());
+        if let (Some(a), Some(b)) = wide {
+            if m < SHARPNESS * 2.0 * f64::from(a - b).abs() {
+                continue;
+            }
+        }
+        let (l, r) = (d(j - 1), d(j + 1));
+        let den = l - 2.0 * m + r;
+        let off = if den < 0.0 {
+            (0.5 * (l - r) / den).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        found(r0 + STEP * (j as f64 + off), 0.5 * m);
     }
-    let (l, m, r) = (d(bj - 1), best, d(bj + 1));
-    let den = l - 2.0 * m + r;
-    let off = if den < 0.0 {
-        (0.5 * (l - r) / den).clamp(-0.5, 0.5)
-    } else {
-        0.0
-    };
-    Some((r0 + step * (bj as f64 + off), 0.5 * best))
 }
+
+/// Least ratio of a rim candidate's 2-px change to its 5-px change (1 for a sharp step).
+const SHARPNESS: f64 = 0.5;
+
+/// A drop along a ray is a rim candidate when at least this fraction of the ray's strongest.
+const DROP_FRACTION: f64 = 0.25;
+
+/// Weight of the radius prior, in rays of average weight.
+const PRIOR_RAYS: f64 = 6.0;
 
 /// Weighted least-squares circle r_k = ρ + δx cos φ_k + δy sin φ_k with outlier rejection;
 /// returns (δx, δy, ρ, inliers).
-fn robust_circle(dirs: &[(f64, f64)], r: &[f64], w: &[f64]) -> Option<(f64, f64, f64, usize)> {
+fn robust_circle(
+    dirs: &[(f64, f64)],
+    r: &[f64],
+    w: &[f64],
+    rho_prior: f64,
+) -> Option<(f64, f64, f64, usize)> {
     let mut inlier = vec![true; r.len()];
     let mut sol = None;
+    let prior_w = PRIOR_RAYS * w.iter().sum::<f64>() / w.len().max(1) as f64;
     for _ in 0..4 {
         let (mut m, mut b) = ([[0.0f64; 3]; 3], [0.0f64; 3]);
+        m[0][0] += prior_w;
+        b[0] += prior_w * rho_prior;
         for k in 0..r.len() {
             if !inlier[k] {
                 continue;
@@ -695,7 +918,11 @@ impl Workspace {
                 .partial_cmp(&(a.0.rim_fraction, a.1))
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
-        suppress(&mut found, 0.5 * params.diameter_px, |d| (d.0.x, d.0.y));
+        suppress(
+            &mut found,
+            0.8 * params.min_separation * params.diameter_px,
+            |d| (d.0.x, d.0.y),
+        );
         let mut out: Vec<Detection> = found.into_iter().map(|d| d.0).collect();
         out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
         out
@@ -728,7 +955,7 @@ mod tests {
         r[3] -= 5.0;
         r[10] += 4.0;
         let w = vec![1.0; n];
-        let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w).unwrap();
+        let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w, 16.0).unwrap();
         assert!((dx - 0.4).abs() < 1e-9 && (dy + 0.3).abs() < 1e-9 && (rho - 16.0).abs() < 1e-9);
         assert_eq!(inl, n - 2);
     }
