@@ -3,6 +3,7 @@
 
 mod camera;
 mod error;
+mod track;
 
 use clap::{Parser, Subcommand};
 
@@ -21,12 +22,15 @@ struct Cli {
 enum Command {
     /// Print a camera preset as camera.toml.
     Camera(camera::CameraArgs),
+    /// Find and link the beads of a movie; write tracks.csv.
+    Track(Box<track::TrackArgs>),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Camera(a) => camera::run(a),
+        Command::Track(a) => track::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -496,8 +496,19 @@ mod video {
         pub fn open(path: &Path) -> Result<Self, FrameError> {
             let unreadable =
                 |why: String| FrameError::input(path, format!("cannot read as a video: {why}"));
-            let cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_ANY)
+            // OpenCV's and FFmpeg's own log lines would repeat what the error says (FFmpeg reads
+            // its level once, at its first use; a level the user set is kept).
+            let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_SILENT);
+            if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
+                std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
+            }
+            // FFmpeg first (it reads nearly everything); then whatever backend OpenCV has.
+            let mut cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_FFMPEG)
                 .map_err(|e| unreadable(e.to_string()))?;
+            if !cap.is_opened().unwrap_or(false) {
+                cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_ANY)
+                    .map_err(|e| unreadable(e.to_string()))?;
+            }
             if !cap.is_opened().unwrap_or(false) {
                 return Err(unreadable(
                     "not a video OpenCV can decode (unknown format, or a corrupt or truncated file)"

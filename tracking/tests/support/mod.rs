@@ -623,3 +623,116 @@ pub fn obs_of_rows(rows: &[fluidbed_tracking::tracks::TrackRow]) -> Vec<Obs> {
         })
         .collect()
 }
+
+/// 8-bit grey bytes of a 0–1 frame.
+pub fn to_u8(img: &Array2<f32>) -> Vec<u8> {
+    img.iter()
+        .map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+        .collect()
+}
+
+/// Writes frames as `frame_00000.png` … into `dir`.
+pub fn write_png_frames(dir: &std::path::Path, frames: &[Array2<f32>]) {
+    std::fs::create_dir_all(dir).expect("frame dir");
+    for (i, f) in frames.iter().enumerate() {
+        let (h, w) = f.dim();
+        image::save_buffer(
+            dir.join(format!("frame_{i:05}.png")),
+            &to_u8(f),
+            w as u32,
+            h as u32,
+            image::ExtendedColorType::L8,
+        )
+        .expect("png");
+    }
+}
+
+/// Writes frames as a Motion-JPEG AVI (RIFF, one video stream, idx1 index), the container
+/// cameras and OpenCV write, without needing OpenCV to write it.
+pub fn write_mjpeg_avi(path: &std::path::Path, frames: &[Array2<f32>], fps: u32) {
+    let (h, w) = frames[0].dim();
+    let jpegs: Vec<Vec<u8>> = frames
+        .iter()
+        .map(|f| {
+            let mut buf = Vec::new();
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, 95)
+                .encode(&to_u8(f), w as u32, h as u32, image::ExtendedColorType::L8)
+                .expect("jpeg");
+            buf
+        })
+        .collect();
+    let le = |v: u32| v.to_le_bytes();
+    let chunk = |id: &[u8; 4], data: &[u8]| {
+        let mut c = id.to_vec();
+        c.extend(le(data.len() as u32));
+        c.extend(data);
+        if data.len() % 2 == 1 {
+            c.push(0);
+        }
+        c
+    };
+    let list = |kind: &[u8; 4], body: &[u8]| {
+        let mut d = kind.to_vec();
+        d.extend(body);
+        chunk(b"LIST", &d)
+    };
+    let n = frames.len() as u32;
+    let max = jpegs.iter().map(Vec::len).max().unwrap_or(0) as u32;
+    let mut avih = Vec::new();
+    for v in [
+        1_000_000 / fps,
+        max * fps,
+        0,
+        0x10,
+        n,
+        0,
+        1,
+        max,
+        w as u32,
+        h as u32,
+        0,
+        0,
+        0,
+        0,
+    ] {
+        avih.extend(le(v));
+    }
+    let mut strh = b"vidsMJPG".to_vec();
+    for v in [0u32, 0, 0, 1, fps, 0, n, max, u32::MAX, 0] {
+        strh.extend(le(v));
+    }
+    for v in [0u16, 0, w as u16, h as u16] {
+        strh.extend(v.to_le_bytes());
+    }
+    let mut strf = Vec::new();
+    strf.extend(le(40));
+    strf.extend(le(w as u32));
+    strf.extend(le(h as u32));
+    strf.extend(1u16.to_le_bytes());
+    strf.extend(24u16.to_le_bytes());
+    strf.extend(b"MJPG");
+    for v in [(w * h * 3) as u32, 0, 0, 0, 0] {
+        strf.extend(le(v));
+    }
+    let strl = list(
+        b"strl",
+        &[chunk(b"strh", &strh), chunk(b"strf", &strf)].concat(),
+    );
+    let hdrl = list(b"hdrl", &[chunk(b"avih", &avih), strl].concat());
+    let mut movi_body = Vec::new();
+    let mut idx = Vec::new();
+    for j in &jpegs {
+        let offset = 4 + movi_body.len() as u32; // from the 'movi' fourcc
+        idx.extend(b"00dc");
+        idx.extend(le(0x10));
+        idx.extend(le(offset));
+        idx.extend(le(j.len() as u32));
+        movi_body.extend(chunk(b"00dc", j));
+    }
+    let movi = list(b"movi", &movi_body);
+    let mut riff = b"AVI ".to_vec();
+    riff.extend(hdrl);
+    riff.extend(movi);
+    riff.extend(chunk(b"idx1", &idx));
+    std::fs::write(path, chunk(b"RIFF", &riff)).expect("avi");
+}
