@@ -20,6 +20,7 @@
 
 use crate::camera::Polarity;
 use ndarray::Array2;
+use rayon::prelude::*;
 
 /// Detector parameters. Lengths in px of the picture.
 #[derive(Debug, Clone, PartialEq)]
@@ -125,22 +126,26 @@ impl BeadModel {
     /// Smallest vote a real bead can have: a quarter of its rim at 8 noise σ of contrast.
     fn vote_floor(&self, params: &DetectParams) -> f32 {
         let contrast = (8.0 * self.noise).max(2.0 / 255.0);
-        (0.25 * std::f64::consts::TAU * params.radius()) as f32 * contrast
+        (0.25 * VOTE_RING * params.radius()) as f32 * contrast
     }
 
     /// Typical rim step (0–1 grey) of a bead, from the reference vote.
     fn rim_ref(&self, params: &DetectParams) -> f32 {
-        self.vote_ref / (std::f64::consts::TAU * params.radius()) as f32
+        self.vote_ref / (VOTE_RING * params.radius()) as f32
     }
 
     fn measure_vote_ref(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f32 {
         let floor = self.vote_floor(params);
-        let mut ws = Workspace::default();
-        let mut peaks = Vec::new();
-        for f in frames {
-            let cands = ws.candidates(f, self, params, None, floor);
-            peaks.extend(cands.iter().map(|c| c.2));
-        }
+        let mut peaks: Vec<f32> = frames
+            .par_iter()
+            .map_init(Workspace::default, |ws, f| {
+                ws.candidates(f, self, params, None, floor)
+                    .iter()
+                    .map(|c| c.2)
+                    .collect::<Vec<_>>()
+            })
+            .flatten_iter()
+            .collect();
         if peaks.len() < 4 {
             return 4.0 * floor;
         }
@@ -149,10 +154,10 @@ impl BeadModel {
     }
 
     fn measure_rim_radius(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f64 {
-        let mut ws = Workspace::default();
         let mut radii: Vec<f64> = frames
-            .iter()
-            .flat_map(|f| ws.detect(f, self, params))
+            .par_iter()
+            .map_init(Workspace::default, |ws, f| ws.detect(f, self, params))
+            .flatten_iter()
             .filter(|d| d.rim_fraction >= 0.75)
             .map(|d| d.radius)
             .collect();
@@ -162,20 +167,10 @@ impl BeadModel {
         let mid = radii.len() / 2;
         *radii.select_nth_unstable_by(mid, f64::total_cmp).1
     }
-
-    /// Background at row `y` and column `x` (px, fractional).
-    #[inline]
-    fn background(&self, x: f64, y: f64) -> f32 {
-        let t = if self.horizontal { y } else { x };
-        let n = self.profile.len();
-        let t = t.clamp(0.0, (n - 1) as f64);
-        let i = (t.floor() as usize).min(n.saturating_sub(2));
-        let f = (t - i as f64) as f32;
-        let a = self.profile[i];
-        let b = self.profile.get(i + 1).copied().unwrap_or(a);
-        a + f * (b - a)
-    }
 }
+
+/// A bead's vote is its rim contrast times this many px per px of radius (the rim's length, 2π R).
+const VOTE_RING: f64 = std::f64::consts::TAU;
 
 /// Noise σ from second differences along rows (robust to smooth shading and edges).
 fn noise_level(img: &Array2<f32>) -> f32 {
@@ -263,6 +258,7 @@ fn choose_polarity(
 /// Reusable buffers for one thread of detection (hot loops allocate nothing after warm-up).
 #[derive(Default)]
 pub struct Workspace {
+    con: Contrast,
     acc: Vec<f32>,
     tmp: Vec<f32>,
     gx: Vec<f32>,
@@ -273,7 +269,7 @@ pub struct Workspace {
     ray_w: Vec<f64>,
     used: Vec<(f64, f64)>,
     edges: Vec<(usize, f64, f64, f64)>,
-    hist: Vec<f64>,
+    scratch: ConsensusScratch,
     ray_c: Vec<(f64, f64)>,
     disc: Vec<(i32, i32)>,
     disc_r: f64,
@@ -290,21 +286,16 @@ impl Workspace {
         weight_cap: Option<f32>,
         threshold: f32,
     ) -> &[(f64, f64, f32)] {
-        self.vote(img, model, params, weight_cap);
+        self.con.fill(img, model);
+        self.vote(model, params, weight_cap);
         self.smooth(img.dim());
         self.peaks(img.dim(), params, threshold);
         &self.cands
     }
 
-    /// Gradient voting into the half-resolution accumulator.
-    fn vote(
-        &mut self,
-        img: &Array2<f32>,
-        model: &BeadModel,
-        params: &DetectParams,
-        cap: Option<f32>,
-    ) {
-        let (h, w) = img.dim();
+    /// Gradient voting (on the contrast plane) into the half-resolution accumulator.
+    fn vote(&mut self, model: &BeadModel, params: &DetectParams, cap: Option<f32>) {
+        let (w, h) = (self.con.w, self.con.h);
         let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
         self.acc.clear();
         self.acc.resize(hw * hh, 0.0);
@@ -313,23 +304,17 @@ impl Workspace {
         if h < 3 || w < 3 {
             return;
         }
-        let Some(data) = img.as_slice() else {
-            return;
-        };
-        let s = model.sign();
+        let data = &self.con.data;
         let sigma_g = 0.433 * model.noise;
-        let thr = (4.0 * sigma_g).max(0.15 * 0.5 * model.rim_ref(params));
+        let thr = (4.0 * sigma_g).max(0.15 * model.rim_ref(params));
         let thr2 = thr * thr;
         let cap = cap.unwrap_or(f32::INFINITY);
         let rv = (params.radius() - 0.5) as f32;
-        // Background gradient per line (the profile is constant along the tube).
-        let bg = &model.profile;
-        let bgrad = |t: usize| 0.5 * (bg[(t + 1).min(bg.len() - 1)] - bg[t.saturating_sub(1)]);
         for y in 1..h - 1 {
             let up = &data[(y - 1) * w..y * w];
             let mid = &data[y * w..(y + 1) * w];
             let dn = &data[(y + 1) * w..(y + 2) * w];
-            let (gx, gy) = (&mut self.gx, &mut self.gy);
+            let (gx, gy) = (&mut self.gx[..w], &mut self.gy[..w]);
             for x in 1..w - 1 {
                 gx[x] = 0.125
                     * ((up[x + 1] - up[x - 1])
@@ -339,14 +324,6 @@ impl Workspace {
                     * ((dn[x - 1] + 2.0 * dn[x] + dn[x + 1])
                         - (up[x - 1] + 2.0 * up[x] + up[x + 1]));
             }
-            if model.horizontal {
-                let b = bgrad(y);
-                gy[1..w - 1].iter_mut().for_each(|g| *g -= b);
-            } else {
-                for (x, g) in gx.iter_mut().enumerate().take(w - 1).skip(1) {
-                    *g -= bgrad(x);
-                }
-            }
             for x in 1..w - 1 {
                 let (ax, ay) = (gx[x], gy[x]);
                 let g2 = ax * ax + ay * ay;
@@ -354,11 +331,9 @@ impl Workspace {
                     continue;
                 }
                 let g = g2.sqrt();
-                let k = s * rv / g;
-                let tx = x as f32 + k * ax;
-                let ty = y as f32 + k * ay;
-                let u = (tx - 0.5) * 0.5;
-                let v = (ty - 0.5) * 0.5;
+                let k = rv / g;
+                let u = (x as f32 + k * ax - 0.5) * 0.5;
+                let v = (y as f32 + k * ay - 0.5) * 0.5;
                 if u < 0.0 || v < 0.0 {
                     continue;
                 }
@@ -475,7 +450,7 @@ impl Workspace {
     /// a robust least-squares fit on the drops nearest that circle refines it.
     fn refine(
         &mut self,
-        img: &Array2<f32>,
+        con: &Contrast,
         model: &BeadModel,
         params: &DetectParams,
         start: (f64, f64),
@@ -494,8 +469,7 @@ impl Workspace {
             let dir = self.ray_c[k];
             let edges = &mut self.edges;
             ray_drops(
-                img,
-                model,
+                con,
                 (x0, y0),
                 dir,
                 (lo, hi),
@@ -506,10 +480,11 @@ impl Workspace {
                 },
             );
         }
-        let (mut cx, mut cy, mut rho) = consensus(&self.edges, (x0, y0), radius, &mut self.hist)?;
+        let (mut cx, mut cy, mut rho) =
+            consensus(&self.edges, (x0, y0), radius, &mut self.scratch)?;
         // 2. Rays from the consensus centre; on each the drop nearest the circle; robust fit.
         let mut inliers = 0;
-        for pass in 0..3 {
+        for pass in 0..2 {
             let near = if pass == 0 { NEAR_PX } else { FINAL_NEAR_PX };
             self.ray_r.clear();
             self.ray_w.clear();
@@ -518,8 +493,7 @@ impl Workspace {
                 let dir = self.ray_c[k];
                 let mut best: Option<(f64, f64)> = None;
                 ray_drops(
-                    img,
-                    model,
+                    con,
                     (cx, cy),
                     dir,
                     (rho - NEAR_PX - 1.0, rho + NEAR_PX + 1.0),
@@ -566,18 +540,16 @@ impl Workspace {
         if !(0.8 * radius..=1.2 * radius).contains(&rho) {
             return None;
         }
-        let (h, w) = img.dim();
+        let (w, h) = (con.w, con.h);
         if !(cx > -0.5 && cy > -0.5 && cx < w as f64 - 0.5 && cy < h as f64 - 0.5) {
             return None;
         }
-        let s = model.sign();
         let (ix, iy) = (cx.round() as i32, cy.round() as i32);
         let mut mass = 0.0f64;
         for &(dx, dy) in &self.disc {
             let (x, y) = (ix + dx, iy + dy);
             if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                let v = img[[y as usize, x as usize]];
-                mass += f64::from(s * (v - model.background(f64::from(x), f64::from(y))));
+                mass += f64::from(con.data[y as usize * w + x as usize]);
             }
         }
         Some(Detection {
@@ -637,49 +609,53 @@ fn clean_step(prof: &[f32], r0: f64, rho: f64, min_step: f64) -> Option<(f64, f6
 /// Edges more than this far (px) inside a candidate circle count against it …
 const INSIDE_PX: f64 = 1.5;
 /// … with this weight each (a rim edge on the circle counts 1).
-const INSIDE_PENALTY: f64 = 0.2;
+const INSIDE_PENALTY: f32 = 0.2;
 
 /// The circle (centre, radius) through the most rim candidates `(ray, x, y, strength)`: a
 /// coarse-to-fine search of centres within `SEARCH_PX` of `start`, radii within ±20 % of
-/// `radius`, each candidate voting with a triangular weight for the radius it implies.
+/// `radius`, each candidate voting with a triangular weight for the radius it implies, less
+/// `INSIDE_PENALTY` for each candidate well inside the circle.
 fn consensus(
     edges: &[(usize, f64, f64, f64)],
     start: (f64, f64),
     radius: f64,
-    hist: &mut Vec<f64>,
+    scratch: &mut ConsensusScratch,
 ) -> Option<(f64, f64, f64)> {
     if edges.len() < 6 {
         return None;
     }
-    const BIN: f64 = 0.25;
-    let r_lo = 0.8 * radius;
-    let nb = ((0.4 * radius) / BIN).ceil() as usize + 1;
-    // Edges well inside a circle (sharp steps across its disc) speak against it: the true
-    // outline has only the bead's smooth shading inside.
-    let inside_bins = (INSIDE_PX / BIN).round() as usize;
-    let score = |cx: f64, cy: f64, hist: &mut Vec<f64>| {
+    const BIN: f32 = 0.25;
+    let r_lo = (0.8 * radius) as f32;
+    let nb = ((0.4 * radius) as f32 / BIN).ceil() as usize + 1;
+    let inside_bins = (INSIDE_PX as f32 / BIN).round() as usize;
+    let ConsensusScratch { ex, ey, bins, hist } = scratch;
+    ex.clear();
+    ey.clear();
+    ex.extend(edges.iter().map(|e| (e.1 - start.0) as f32));
+    ey.extend(edges.iter().map(|e| (e.2 - start.1) as f32));
+    let mut score = |dx: f32, dy: f32| {
+        // Radius bin of every candidate (a loop the compiler vectorises) …
+        bins.clear();
+        bins.extend(ex.iter().zip(ey.iter()).map(|(&x, &y)| {
+            let (u, v) = (x - dx, y - dy);
+            ((u * u + v * v).sqrt() - r_lo) / BIN + 1.0
+        }));
+        // … then a histogram with linear splitting; bin 0 collects everything inside.
         hist.clear();
         hist.resize(nb + 2, 0.0);
-        let mut below = 0.0;
-        for &(_, x, y, _) in edges {
-            let r = (x - cx).hypot(y - cy);
-            let b = (r - r_lo) / BIN;
-            if b < -1.0 {
+        let mut below = 0.0f32;
+        for &f in bins.iter() {
+            if f < 0.0 {
                 below += 1.0;
-                continue;
+            } else if f < (nb + 1) as f32 {
+                let i = f as usize;
+                let t = f - i as f32;
+                hist[i] += 1.0 - t;
+                hist[i + 1] += t;
             }
-            if b >= nb as f64 {
-                continue;
-            }
-            // Linear split between the two nearest bins, bins offset by one for b < 0.
-            let f = b + 1.0;
-            let i = f.floor() as usize;
-            let t = f - i as f64;
-            hist[i] += 1.0 - t;
-            hist[i + 1] += t;
         }
-        // Bins 3 wide (±0.375 px … ±0.625 px): a triangular window over radius.
-        let mut best = (f64::NEG_INFINITY, 0.0);
+        // Bins 3 wide (±0.375 … ±0.625 px): a triangular window over radius.
+        let mut best = (f32::NEG_INFINITY, 0.0f32);
         let mut inside = below;
         for i in 1..=nb {
             if i > inside_bins {
@@ -687,33 +663,46 @@ fn consensus(
             }
             let v = 0.5 * hist[i - 1] + hist[i] + 0.5 * hist[i + 1] - INSIDE_PENALTY * inside;
             if v > best.0 {
-                best = (v, r_lo + (i as f64 - 1.0) * BIN);
+                best = (v, r_lo + (i as f32 - 1.0) * BIN);
             }
         }
         best
     };
-    let mut best = (f64::NEG_INFINITY, start.0, start.1, radius);
+    let mut best = (f32::NEG_INFINITY, 0.0f32, 0.0f32, radius as f32);
     let coarse = SEARCH_PX as i32;
     for iy in -coarse..=coarse {
         for ix in -coarse..=coarse {
-            let (cx, cy) = (start.0 + f64::from(ix), start.1 + f64::from(iy));
-            let (v, r) = score(cx, cy, hist);
+            let (dx, dy) = (ix as f32, iy as f32);
+            let (v, r) = score(dx, dy);
             if v > best.0 {
-                best = (v, cx, cy, r);
+                best = (v, dx, dy, r);
             }
         }
     }
     let (bx, by) = (best.1, best.2);
     for iy in -2..=2 {
         for ix in -2..=2 {
-            let (cx, cy) = (bx + 0.25 * f64::from(ix), by + 0.25 * f64::from(iy));
-            let (v, r) = score(cx, cy, hist);
+            let (dx, dy) = (bx + 0.25 * ix as f32, by + 0.25 * iy as f32);
+            let (v, r) = score(dx, dy);
             if v > best.0 {
-                best = (v, cx, cy, r);
+                best = (v, dx, dy, r);
             }
         }
     }
-    Some((best.1, best.2, best.3))
+    Some((
+        start.0 + f64::from(best.1),
+        start.1 + f64::from(best.2),
+        f64::from(best.3),
+    ))
+}
+
+/// Buffers of [`consensus`].
+#[derive(Default)]
+struct ConsensusScratch {
+    ex: Vec<f32>,
+    ey: Vec<f32>,
+    bins: Vec<f32>,
+    hist: Vec<f32>,
 }
 
 /// Keeps items (sorted strongest first) that lie at least `sep` from every stronger kept one.
@@ -732,21 +721,51 @@ fn suppress<T>(items: &mut Vec<T>, sep: f64, pos: impl Fn(&T) -> (f64, f64)) {
     });
 }
 
-/// Bilinear sample of the sign-corrected, background-subtracted image; `None` outside.
-#[inline]
-fn sample(img: &Array2<f32>, model: &BeadModel, x: f64, y: f64) -> Option<f32> {
-    let (h, w) = img.dim();
-    if !(x >= 0.0 && y >= 0.0 && x <= (w - 1) as f64 && y <= (h - 1) as f64) {
-        return None;
+/// The frame as bead contrast: sign-corrected, background-subtracted (beads positive).
+#[derive(Default)]
+struct Contrast {
+    data: Vec<f32>,
+    w: usize,
+    h: usize,
+}
+
+impl Contrast {
+    fn fill(&mut self, img: &Array2<f32>, model: &BeadModel) {
+        let (h, w) = img.dim();
+        (self.w, self.h) = (w, h);
+        self.data.clear();
+        self.data.reserve(w * h);
+        let s = model.sign();
+        let prof = &model.profile;
+        for (y, row) in img.rows().into_iter().enumerate() {
+            if model.horizontal {
+                let b = prof[y.min(prof.len() - 1)];
+                self.data.extend(row.iter().map(|&v| s * (v - b)));
+            } else {
+                self.data.extend(
+                    row.iter()
+                        .zip(prof.iter().chain(std::iter::repeat(&0.0)))
+                        .map(|(&v, &b)| s * (v - b)),
+                );
+            }
+        }
     }
-    let (ix, iy) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
-    let (fx, fy) = ((x - ix as f64) as f32, (y - iy as f64) as f32);
-    let a = img[[iy, ix]];
-    let b = img[[iy, ix + 1]];
-    let c = img[[iy + 1, ix]];
-    let d = img[[iy + 1, ix + 1]];
-    let v = (a + fx * (b - a)) + fy * ((c + fx * (d - c)) - (a + fx * (b - a)));
-    Some(model.sign() * (v - model.background(x, y)))
+
+    /// Bilinear sample; `None` outside the picture.
+    #[inline]
+    fn sample(&self, x: f64, y: f64) -> Option<f32> {
+        let (w, h) = (self.w, self.h);
+        if !(x >= 0.0 && y >= 0.0 && x <= (w - 1) as f64 && y <= (h - 1) as f64) {
+            return None;
+        }
+        let (ix, iy) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
+        let (fx, fy) = ((x - ix as f64) as f32, (y - iy as f64) as f32);
+        let o = iy * w + ix;
+        let d = &self.data;
+        let top = d[o] + fx * (d[o + 1] - d[o]);
+        let bot = d[o + w] + fx * (d[o + w + 1] - d[o + w]);
+        Some(top + fy * (bot - top))
+    }
 }
 
 /// Calls `found(r, step)` for every strong inside→outside drop along one ray between radii
@@ -756,8 +775,7 @@ fn sample(img: &Array2<f32>, model: &BeadModel, x: f64, y: f64) -> Option<f32> {
 /// give nothing.
 #[allow(clippy::too_many_arguments)]
 fn ray_drops(
-    img: &Array2<f32>,
-    model: &BeadModel,
+    con: &Contrast,
     (cx, cy): (f64, f64),
     (c, s): (f64, f64),
     (lo, hi): (f64, f64),
@@ -771,7 +789,7 @@ fn ray_drops(
     prof.clear();
     for j in 0..ns {
         let r = r0 + STEP * j as f64;
-        match sample(img, model, cx + r * c, cy + r * s) {
+        match con.sample(cx + r * c, cy + r * s) {
             Some(v) => prof.push(v),
             None => return,
         }
@@ -908,10 +926,12 @@ impl Workspace {
         let cands = self
             .candidates(img, model, params, Some(cap), threshold)
             .to_vec();
+        let con = std::mem::take(&mut self.con);
         let mut found: Vec<(Detection, f32)> = cands
             .iter()
-            .filter_map(|&(x, y, v)| self.refine(img, model, params, (x, y)).map(|d| (d, v)))
+            .filter_map(|&(x, y, v)| self.refine(&con, model, params, (x, y)).map(|d| (d, v)))
             .collect();
+        self.con = con;
         // Two candidates may converge on one bead: keep the one with more rim seen.
         found.sort_by(|a, b| {
             (b.0.rim_fraction, b.1)

@@ -502,11 +502,12 @@ mod video {
             if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
                 std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
             }
-            // FFmpeg first (it reads nearly everything); then whatever backend OpenCV has.
+            // FFmpeg (it reads nearly every container and codec), then OpenCV's own MJPEG AVI
+            // reader. Not GStreamer: on files it adds nothing and prints to stderr.
             let mut cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_FFMPEG)
                 .map_err(|e| unreadable(e.to_string()))?;
             if !cap.is_opened().unwrap_or(false) {
-                cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_ANY)
+                cap = VideoCapture::from_file(path.as_os_str(), videoio::CAP_OPENCV_MJPEG)
                     .map_err(|e| unreadable(e.to_string()))?;
             }
             if !cap.is_opened().unwrap_or(false) {
