@@ -444,10 +444,11 @@ impl Workspace {
 
     /// Refines one candidate on its rim; `None` when too little rim is seen.
     ///
-    /// Every strong inside→outside drop on every ray is a rim candidate (a shaded bead's
-    /// terminator, a neighbour's highlight and the true outline all give drops); the circle
-    /// through the most of them (a small Hough search around the vote) picks the outline, and
-    /// a robust least-squares fit on the drops nearest that circle refines it.
+    /// Fast path: the rim fit straight from the vote, kept when it is clean (most rays on a
+    /// circle of the expected radius near the vote). Otherwise every strong drop on every ray
+    /// is a rim candidate (a shaded bead's terminator, a neighbour's highlight and the true
+    /// outline all give drops); the circle through the most of them (a small Hough search
+    /// around the vote) picks the outline, and the rim fit starts from it.
     fn refine(
         &mut self,
         con: &Contrast,
@@ -458,14 +459,63 @@ impl Workspace {
         let radius = params.radius();
         let n = params.rays.max(8);
         self.ensure_rays(n, radius);
-        let min_step = f64::from((5.0 * 0.7 * model.noise).max(0.15 * model.rim_ref(params)));
-        let min_rays = ((params.min_rim_fraction * n as f64).ceil() as usize).max(6);
-        // 1. Wide search from the vote: all drops within ±(SEARCH_PX + 15 %) of the radius.
-        let (x0, y0) = start;
+        let quick = self
+            .rim_fit(con, model, params, (start.0, start.1, model.rim_radius))
+            .filter(|&(cx, cy, rho, inl)| {
+                inl as f64 >= CLEAN_RAYS * n as f64
+                    && (rho - model.rim_radius).abs() <= CLEAN_RADIUS_PX
+                    && (cx - start.0).hypot(cy - start.1) <= NEAR_PX
+            });
+        let (cx, cy, rho, inliers) = match quick {
+            Some(fit) => fit,
+            None => {
+                let circle = self.wide_consensus(con, model, params, start)?;
+                self.rim_fit(con, model, params, circle)?
+            }
+        };
+        if !(0.8 * radius..=1.2 * radius).contains(&rho) {
+            return None;
+        }
+        let (w, h) = (con.w, con.h);
+        if !(cx > -0.5 && cy > -0.5 && cx < w as f64 - 0.5 && cy < h as f64 - 0.5) {
+            return None;
+        }
+        let (ix, iy) = (cx.round() as i32, cy.round() as i32);
+        let mut mass = 0.0f64;
+        for &(dx, dy) in &self.disc {
+            let (x, y) = (ix + dx, iy + dy);
+            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
+                mass += f64::from(con.data[y as usize * w + x as usize]);
+            }
+        }
+        Some(Detection {
+            x: cx,
+            y: cy,
+            mass: 255.0 * mass,
+            radius: rho,
+            rim_fraction: inliers as f64 / n as f64,
+        })
+    }
+
+    fn min_step(model: &BeadModel, params: &DetectParams) -> f64 {
+        f64::from((5.0 * 0.7 * model.noise).max(0.15 * model.rim_ref(params)))
+    }
+
+    /// Every strong drop on every ray from `start` within ±(SEARCH_PX + 15 %) of the radius,
+    /// then the consensus circle through them.
+    fn wide_consensus(
+        &mut self,
+        con: &Contrast,
+        model: &BeadModel,
+        params: &DetectParams,
+        (x0, y0): (f64, f64),
+    ) -> Option<(f64, f64, f64)> {
+        let radius = params.radius();
+        let min_step = Self::min_step(model, params);
         let lo = (0.85 * radius - SEARCH_PX).max(1.0);
         let hi = 1.15 * radius + SEARCH_PX;
         self.edges.clear();
-        for k in 0..n {
+        for k in 0..self.ray_c.len() {
             let dir = self.ray_c[k];
             let edges = &mut self.edges;
             ray_drops(
@@ -480,9 +530,22 @@ impl Workspace {
                 },
             );
         }
-        let (mut cx, mut cy, mut rho) =
-            consensus(&self.edges, (x0, y0), radius, &mut self.scratch)?;
-        // 2. Rays from the consensus centre; on each the drop nearest the circle; robust fit.
+        consensus(&self.edges, (x0, y0), radius, &mut self.scratch)
+    }
+
+    /// The rim fit from a circle: rays from its centre, on each the drop nearest the circle
+    /// (as a clean-step integral where the outside is flat), a robust least-squares circle;
+    /// twice, the second time in a narrower band. Returns (x, y, radius, inlier rays).
+    fn rim_fit(
+        &mut self,
+        con: &Contrast,
+        model: &BeadModel,
+        params: &DetectParams,
+        (mut cx, mut cy, mut rho): (f64, f64, f64),
+    ) -> Option<(f64, f64, f64, usize)> {
+        let n = self.ray_c.len();
+        let min_step = Self::min_step(model, params);
+        let min_rays = ((params.min_rim_fraction * n as f64).ceil() as usize).max(6);
         let mut inliers = 0;
         for pass in 0..2 {
             let near = if pass == 0 { NEAR_PX } else { FINAL_NEAR_PX };
@@ -537,30 +600,14 @@ impl Workspace {
                 break;
             }
         }
-        if !(0.8 * radius..=1.2 * radius).contains(&rho) {
-            return None;
-        }
-        let (w, h) = (con.w, con.h);
-        if !(cx > -0.5 && cy > -0.5 && cx < w as f64 - 0.5 && cy < h as f64 - 0.5) {
-            return None;
-        }
-        let (ix, iy) = (cx.round() as i32, cy.round() as i32);
-        let mut mass = 0.0f64;
-        for &(dx, dy) in &self.disc {
-            let (x, y) = (ix + dx, iy + dy);
-            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                mass += f64::from(con.data[y as usize * w + x as usize]);
-            }
-        }
-        Some(Detection {
-            x: cx,
-            y: cy,
-            mass: 255.0 * mass,
-            radius: rho,
-            rim_fraction: inliers as f64 / n as f64,
-        })
+        Some((cx, cy, rho, inliers))
     }
 }
+
+/// A fit straight from the vote is kept when at least this fraction of the rays agree …
+const CLEAN_RAYS: f64 = 0.7;
+/// … on a radius within this (px) of the movie's typical outline radius.
+const CLEAN_RADIUS_PX: f64 = 0.4;
 
 /// How far (px) beyond ±15 % of the radius the first search looks for the rim, and how far
 /// the consensus centre may lie from the vote.
