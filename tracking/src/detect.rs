@@ -98,6 +98,10 @@ impl BeadModel {
         params: &DetectParams,
     ) -> Option<Self> {
         let first = frames.first()?;
+        let (h, w) = first.dim();
+        if h < 3 || w < 3 || frames.iter().any(|f| f.dim() != (h, w)) {
+            return None;
+        }
         let noise = noise_level(first);
         let polarity = match polarity {
             Some(p) => p,
@@ -263,6 +267,7 @@ pub struct Workspace {
     tmp: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
+    gm: Vec<f32>,
     cands: Vec<(f64, f64, f32)>,
     profile: Vec<f32>,
     ray_r: Vec<f64>,
@@ -301,6 +306,7 @@ impl Workspace {
         self.acc.resize(hw * hh, 0.0);
         self.gx.resize(w, 0.0);
         self.gy.resize(w, 0.0);
+        self.gm.resize(w, 0.0);
         if h < 3 || w < 3 {
             return;
         }
@@ -324,12 +330,16 @@ impl Workspace {
                     * ((dn[x - 1] + 2.0 * dn[x] + dn[x + 1])
                         - (up[x - 1] + 2.0 * up[x] + up[x + 1]));
             }
+            let gm = &mut self.gm[..w];
             for x in 1..w - 1 {
-                let (ax, ay) = (gx[x], gy[x]);
-                let g2 = ax * ax + ay * ay;
+                gm[x] = gx[x] * gx[x] + gy[x] * gy[x];
+            }
+            for x in 1..w - 1 {
+                let g2 = gm[x];
                 if g2 <= thr2 {
                     continue;
                 }
+                let (ax, ay) = (gx[x], gy[x]);
                 let g = g2.sqrt();
                 let k = rv / g;
                 let u = (x as f32 + k * ax - 0.5) * 0.5;
@@ -629,25 +639,27 @@ const UNCLEAN_WEIGHT: f64 = 0.25;
 /// the step's steepest part lies on this ray. Returns (radius, step height).
 fn clean_step(prof: &[f32], r0: f64, rho: f64, min_step: f64) -> Option<(f64, f64)> {
     const STEP: f64 = 0.5;
-    let at = |r: f64| {
-        let j = ((r - r0) / STEP).round();
-        (j >= 0.0 && (j as usize) < prof.len()).then(|| f64::from(prof[j as usize]))
-    };
-    let (l1, l2) = (at(rho - 1.5)?, at(rho - 2.5)?);
-    let (o1, o2) = (at(rho + 2.0)?, at(rho + 2.5)?);
+    // Sample index of the step; everything below is whole samples (0.5 px) from it.
+    let jb = ((rho - r0) / STEP).round();
+    if jb < 5.0 || jb as usize + 5 >= prof.len() {
+        return None;
+    }
+    let jb = jb as usize;
+    let at = |j: usize| f64::from(prof[j]);
+    let (l1, l2) = (at(jb - 3), at(jb - 5));
+    let (o1, o2) = (at(jb + 4), at(jb + 5));
     let out = 0.5 * (o1 + o2);
     let step = l1 - out;
     if step < min_step || (o1 - o2).abs() > 0.25 * step || l2 < l1 - 0.5 * step {
         return None;
     }
     let slope = (l2 - l1).clamp(0.0, 0.3 * step);
-    let base = r0 + STEP * ((rho - r0) / STEP).round();
-    let rho = base;
-    let mut r_e = rho - 1.25;
-    for j in 0..8 {
-        let r = rho - 1.0 + STEP * f64::from(j);
-        let inside = l1 - slope * (r - (rho - 1.5));
-        let w = ((at(r)? - out) / (inside - out)).clamp(0.0, 1.0);
+    let base = r0 + STEP * jb as f64;
+    let mut r_e = base - 1.25;
+    for (k, j) in (jb - 2..=jb + 5).enumerate() {
+        // Bead level extrapolated from 1.5 px inside, at this sample's radius.
+        let inside = l1 - slope * STEP * (k as f64 + 1.0);
+        let w = ((at(j) - out) / (inside - out)).clamp(0.0, 1.0);
         r_e += w * STEP;
     }
     Some((r_e, step))
@@ -966,6 +978,10 @@ impl Workspace {
         model: &BeadModel,
         params: &DetectParams,
     ) -> Vec<Detection> {
+        let (h, w) = img.dim();
+        if h < 3 || w < 3 || model.profile.len() != if model.horizontal { h } else { w } {
+            return Vec::new();
+        }
         let threshold = model
             .vote_floor(params)
             .max(params.min_vote as f32 * model.vote_ref);

@@ -104,6 +104,16 @@ pub fn run(
     on: &mut dyn FnMut(Event),
 ) -> Result<TrackerOutput, FrameError> {
     let path = decoder.path().to_path_buf();
+    let (w, h) = decoder.size();
+    if (w.min(h) as f64) < cfg.detect.diameter_px.max(8.0) {
+        return Err(FrameError::Input {
+            path,
+            msg: format!(
+                "frames are {w}×{h} px, too small for beads of {:.1} px",
+                cfg.detect.diameter_px
+            ),
+        });
+    }
     let stream = crate::frames::stream(decoder, cfg.range, 16);
     on(Event::Start {
         frames: stream.expected(),
