@@ -273,6 +273,8 @@ pub struct Workspace {
     ray_r: Vec<f64>,
     ray_w: Vec<f64>,
     used: Vec<(f64, f64)>,
+    used_k: Vec<usize>,
+    inlier: Vec<bool>,
     edges: Vec<(usize, f64, f64, f64)>,
     scratch: ConsensusScratch,
     ray_c: Vec<(f64, f64)>,
@@ -471,18 +473,21 @@ impl Workspace {
         self.ensure_rays(n, radius);
         let quick = self
             .rim_fit(con, model, params, (start.0, start.1, model.rim_radius))
-            .filter(|&(cx, cy, rho, inl)| {
+            .filter(|&(cx, cy, rho, inl, gap)| {
                 inl as f64 >= CLEAN_RAYS * n as f64
+                    && gap as f64 <= CLEAN_GAP * n as f64
                     && (rho - model.rim_radius).abs() <= CLEAN_RADIUS_PX
                     && (cx - start.0).hypot(cy - start.1) <= NEAR_PX
             });
-        let (cx, cy, rho, inliers) = match quick {
+        let (cx, cy, rho, inliers) = match quick.map(|(a, b, c, d, e)| (a, b, c, (d, e))) {
             Some(fit) => fit,
             None => {
                 let circle = self.wide_consensus(con, model, params, start)?;
-                self.rim_fit(con, model, params, circle)?
+                let (a, b, c, d, e) = self.rim_fit(con, model, params, circle)?;
+                (a, b, c, (d, e))
             }
         };
+        let (cx, cy, rho, inliers) = (cx, cy, rho, inliers.0);
         if !(0.8 * radius..=1.2 * radius).contains(&rho) {
             return None;
         }
@@ -552,7 +557,7 @@ impl Workspace {
         model: &BeadModel,
         params: &DetectParams,
         (mut cx, mut cy, mut rho): (f64, f64, f64),
-    ) -> Option<(f64, f64, f64, usize)> {
+    ) -> Option<(f64, f64, f64, usize, usize)> {
         let n = self.ray_c.len();
         let min_step = Self::min_step(model, params);
         let min_rays = ((params.min_rim_fraction * n as f64).ceil() as usize).max(6);
@@ -562,6 +567,7 @@ impl Workspace {
             self.ray_r.clear();
             self.ray_w.clear();
             self.used.clear();
+            self.used_k.clear();
             for k in 0..n {
                 let dir = self.ray_c[k];
                 let mut best: Option<(f64, f64)> = None;
@@ -592,13 +598,19 @@ impl Workspace {
                     self.ray_r.push(r);
                     self.ray_w.push(st);
                     self.used.push(dir);
+                    self.used_k.push(k);
                 }
             }
             if self.used.len() < min_rays {
                 return None;
             }
-            let (dx, dy, r, inl) =
-                robust_circle(&self.used, &self.ray_r, &self.ray_w, model.rim_radius)?;
+            let (dx, dy, r, inl) = robust_circle(
+                &self.used,
+                &self.ray_r,
+                &self.ray_w,
+                model.rim_radius,
+                &mut self.inlier,
+            )?;
             if inl < min_rays || dx.hypot(dy) > if pass == 0 { SEARCH_PX } else { NEAR_PX } {
                 return None;
             }
@@ -610,12 +622,31 @@ impl Workspace {
                 break;
             }
         }
-        Some((cx, cy, rho, inliers))
+        // Widest run of rays (in ray steps) without an inlier: a rim seen from one side only.
+        let ks: Vec<usize> = self
+            .used_k
+            .iter()
+            .zip(&self.inlier)
+            .filter(|(_, &i)| i)
+            .map(|(&k, _)| k)
+            .collect();
+        let gap = match (ks.first(), ks.last()) {
+            (Some(&a), Some(&b)) => ks
+                .windows(2)
+                .map(|p| p[1] - p[0])
+                .chain(std::iter::once(a + n - b))
+                .max()
+                .unwrap_or(n),
+            _ => n,
+        };
+        Some((cx, cy, rho, inliers, gap))
     }
 }
 
 /// A fit straight from the vote is kept when at least this fraction of the rays agree …
 const CLEAN_RAYS: f64 = 0.7;
+/// … with no run of rays longer than this fraction of the circle missing the rim …
+const CLEAN_GAP: f64 = 0.25;
 /// … on a radius within this (px) of the movie's typical outline radius.
 const CLEAN_RADIUS_PX: f64 = 0.4;
 
@@ -898,8 +929,10 @@ fn robust_circle(
     r: &[f64],
     w: &[f64],
     rho_prior: f64,
+    inlier: &mut Vec<bool>,
 ) -> Option<(f64, f64, f64, usize)> {
-    let mut inlier = vec![true; r.len()];
+    inlier.clear();
+    inlier.resize(r.len(), true);
     let mut sol = None;
     let prior_w = PRIOR_RAYS * w.iter().sum::<f64>() / w.len().max(1) as f64;
     for _ in 0..4 {
@@ -924,7 +957,7 @@ fn robust_circle(
             .collect();
         let mut abs: Vec<f64> = res
             .iter()
-            .zip(&inlier)
+            .zip(inlier.iter())
             .filter(|(_, &i)| i)
             .map(|(e, _)| e.abs())
             .collect();
@@ -1038,7 +1071,7 @@ mod tests {
         r[3] -= 5.0;
         r[10] += 4.0;
         let w = vec![1.0; n];
-        let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w, 16.0).unwrap();
+        let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w, 16.0, &mut Vec::new()).unwrap();
         assert!((dx - 0.4).abs() < 1e-9 && (dy + 0.3).abs() < 1e-9 && (rho - 16.0).abs() < 1e-9);
         assert_eq!(inl, n - 2);
     }
