@@ -472,7 +472,13 @@ impl Workspace {
         let n = params.rays.max(8);
         self.ensure_rays(n, radius);
         let quick = self
-            .rim_fit(con, model, params, (start.0, start.1, model.rim_radius))
+            .rim_fit(
+                con,
+                model,
+                params,
+                (start.0, start.1, model.rim_radius),
+                CLEAN_RAYS,
+            )
             .filter(|&(cx, cy, rho, inl, gap)| {
                 inl as f64 >= CLEAN_RAYS * n as f64
                     && gap as f64 <= CLEAN_GAP * n as f64
@@ -483,7 +489,7 @@ impl Workspace {
             Some(fit) => fit,
             None => {
                 let circle = self.wide_consensus(con, model, params, start)?;
-                let (a, b, c, d, e) = self.rim_fit(con, model, params, circle)?;
+                let (a, b, c, d, e) = self.rim_fit(con, model, params, circle, 0.0)?;
                 (a, b, c, (d, e))
             }
         };
@@ -550,13 +556,15 @@ impl Workspace {
 
     /// The rim fit from a circle: rays from its centre, on each the drop nearest the circle
     /// (as a clean-step integral where the outside is flat), a robust least-squares circle;
-    /// twice, the second time in a narrower band. Returns (x, y, radius, inlier rays).
+    /// twice, the second time in a narrower band; stops early when fewer than `give_up_below`
+    /// of the rays are inliers. Returns (x, y, radius, inlier rays, widest gap in rays).
     fn rim_fit(
         &mut self,
         con: &Contrast,
         model: &BeadModel,
         params: &DetectParams,
         (mut cx, mut cy, mut rho): (f64, f64, f64),
+        give_up_below: f64,
     ) -> Option<(f64, f64, f64, usize, usize)> {
         let n = self.ray_c.len();
         let min_step = Self::min_step(model, params);
@@ -618,6 +626,9 @@ impl Workspace {
             cy += dy;
             rho = r;
             inliers = inl;
+            if (inl as f64) < give_up_below * n as f64 {
+                return None;
+            }
             if pass > 0 && dx * dx + dy * dy < 0.0025 {
                 break;
             }
