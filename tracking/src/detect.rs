@@ -1,20 +1,25 @@
-//! Bead detection for large (≈ 20–40 px) touching beads, bright on dark or dark on light.
+//! Bead detection for large (≈ 20–40 px) touching beads, bright on dark or dark on light
+//! (docs/tracking.md describes the method and its measured accuracy).
 //!
 //! 1. Background model ([`BeadModel`]): the tube's transverse brightness profile (a low — or,
 //!    for dark beads, high — percentile along the tube axis over a few frames), which removes the
-//!    tube walls and uneven lighting without needing the beads to move; and the frame's noise
-//!    level and typical rim contrast, so every threshold is relative (normalisation).
-//! 2. Candidates: gradient voting (fast radial symmetry). Every pixel on a rim votes, with its
-//!    gradient magnitude, for the point one bead radius along its gradient (inward for bright
-//!    beads, outward for dark ones); votes pile up at bead centres whether or not the beads
-//!    touch, and nowhere else. Votes are splatted into a half-resolution accumulator, smoothed
-//!    with a separable binomial, and its local maxima kept at a minimum separation
-//!    (0.7 diameters by default).
-//! 3. Sub-pixel refinement on the rim, not the interior: rays from the candidate; on each, the
-//!    sub-pixel position of the steepest bead→background step; a robust, strength-weighted
-//!    least-squares circle through those rim points (rays that meet a touching or occluding
-//!    neighbour, or the picture's edge, drop out as outliers). The specular highlight lies
-//!    inside the disc, away from the rim, so it does not bias the centre.
+//!    tube walls and uneven lighting without needing the beads to move; the frames' noise level
+//!    and typical rim contrast, so every threshold is relative (normalisation); the apparent
+//!    outline radius, a prior for beads seen from one side.
+//! 2. Candidates: gradient voting (fast radial symmetry) on the contrast plane (background
+//!    subtracted, beads positive). Every pixel with a strong gradient votes, with its capped
+//!    gradient magnitude, for the point one bead radius up its gradient; votes pile up at bead
+//!    centres whether or not the beads touch. Votes are splatted into a half-resolution
+//!    accumulator, smoothed with a separable binomial, and its local maxima kept at a minimum
+//!    separation (0.5 diameters by default: a bead of the second layer sits 0.58 d from the
+//!    front beads around it).
+//! 3. Sub-pixel refinement on the outline, not the interior: rays from the candidate; on each,
+//!    the sharp steps of the contrast (ramps such as a shaded bead's terminator are rejected);
+//!    where the outside is flat, the outline as a clean-step integral (exact for an
+//!    anti-aliased step of any height); a robust, strength-weighted least-squares circle with
+//!    the radius prior. Straight from the vote when that fit is clean; otherwise from the circle
+//!    through most candidate steps (a small Hough search round the vote). The specular
+//!    highlight and the shading lie inside the disc, so they do not bias the centre.
 //! 4. Quality: `mass` = background-subtracted brightness integrated over the disc (8-bit grey
 //!    levels × px), and the fraction of the rim that was seen.
 
@@ -27,14 +32,14 @@ use rayon::prelude::*;
 pub struct DetectParams {
     /// Bead diameter in the picture (px). Paper: 4.8 mm × ≈ 6.9 px/mm ≈ 33 px (high-speed).
     pub diameter_px: f64,
-    /// Minimum centre-to-centre distance of two detections, in diameters (default 0.7: beads
+    /// Minimum centre-to-centre distance of two detections, in diameters (default 0.5: beads
     /// at different depths overlap in the picture).
     pub min_separation: f64,
     /// Rays cast to find the rim (default 32).
     pub rays: usize,
-    /// Minimum fraction of the rays that must find the rim (default 0.35).
+    /// Minimum fraction of the rays that must find the rim (default 0.25).
     pub min_rim_fraction: f64,
-    /// Minimum vote, as a fraction of a typical bead's vote (default 0.2).
+    /// Minimum vote, as a fraction of a typical bead's vote (default 0.08).
     pub min_vote: f64,
 }
 
