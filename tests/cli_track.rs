@@ -88,6 +88,7 @@ fn tracks_a_directory_of_png_frames_with_preview() {
     assert_eq!(names.len(), 3, "{names:?}");
 }
 
+#[cfg(feature = "video")]
 #[test]
 fn tracks_a_video_with_scale_flags_and_frame_range() {
     let (scene, frames, truth) = scene(14);
@@ -192,6 +193,38 @@ fn bad_input_exits_2_with_a_clear_message() {
         &["track", &d("mixed"), "--out", &out, cam[0], cam[1]],
         "mixed size",
     );
+    // No scale at all.
+    support::write_png_frames(Path::new(&d("ok")), &[blank(2496), blank(2496)]);
+    expect_input_error(&["track", &d("ok"), "--out", &out], "--px-per-mm");
+    // Frame size that contradicts the camera.
+    expect_input_error(
+        &["track", &d("ok"), "--out", &out, "--camera", "conventional"],
+        "1910×116",
+    );
+    // A bad camera file names the field.
+    std::fs::write(d("camera.toml"), "px_per_mm = -3\n").unwrap();
+    expect_input_error(
+        &[
+            "track",
+            &d("ok"),
+            "--out",
+            &out,
+            "--camera",
+            &d("camera.toml"),
+        ],
+        "px_per_mm",
+    );
+    // Nothing was written by any of these.
+    assert!(!Path::new(&out).exists());
+}
+
+#[cfg(feature = "video")]
+#[test]
+fn unreadable_or_truncated_video_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let out = d("t.csv");
+    let cam = ["--camera", "high-speed"];
     // Not a video.
     std::fs::write(d("junk.mp4"), vec![0x42u8; 4096]).unwrap();
     expect_input_error(
@@ -227,22 +260,6 @@ fn bad_input_exits_2_with_a_clear_message() {
         ],
         "1910×116",
     );
-    // No scale at all.
-    expect_input_error(&["track", &d("full.avi"), "--out", &out], "--px-per-mm");
-    // A bad camera file names the field.
-    std::fs::write(d("camera.toml"), "px_per_mm = -3\n").unwrap();
-    expect_input_error(
-        &[
-            "track",
-            &d("full.avi"),
-            "--out",
-            &out,
-            "--camera",
-            &d("camera.toml"),
-        ],
-        "px_per_mm",
-    );
-    // Nothing was written by any of these.
     assert!(!Path::new(&out).exists());
 }
 
