@@ -660,7 +660,7 @@ impl Workspace {
 }
 
 /// A fit straight from the vote is kept when at least this fraction of the rays agree …
-const CLEAN_RAYS: f64 = 0.7;
+const CLEAN_RAYS: f64 = 0.6;
 /// … with no run of rays longer than this fraction of the circle missing the rim …
 const CLEAN_GAP: f64 = 0.25;
 /// … on a radius within this (px) of the movie's typical outline radius.
