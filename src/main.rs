@@ -8,6 +8,7 @@ mod outdir;
 mod progress;
 mod render;
 mod simulate;
+mod track;
 
 use clap::{Parser, Subcommand};
 
@@ -32,6 +33,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Film a run's spheres with a virtual camera: movie, camera.toml and truth.csv.
     Render(render::RenderArgs),
+    /// Find and link the beads of a movie; write tracks.csv.
+    Track(Box<track::TrackArgs>),
 }
 
 fn main() {
@@ -41,6 +44,7 @@ fn main() {
         Command::Camera(a) => camera::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Render(a) => render::run(a),
+        Command::Track(a) => track::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -3,9 +3,12 @@
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 
-/// A bar over `len` units, labelled by `template` (indicatif syntax).
-pub fn bar(len: u64, template: &str, quiet: bool) -> ProgressBar {
-    let pb = ProgressBar::new(len);
+/// A bar over `len` units (`None`: not known yet), labelled by `template` (indicatif syntax).
+pub fn bar(len: Option<u64>, template: &str, quiet: bool) -> ProgressBar {
+    let pb = match len {
+        Some(n) => ProgressBar::new(n),
+        None => ProgressBar::no_length(),
+    };
     if quiet || !std::io::stderr().is_terminal() {
         pb.set_draw_target(ProgressDrawTarget::hidden());
     }

@@ -176,7 +176,7 @@ pub fn run(args: &RenderArgs) -> CliResult {
         .map_err(|e| CliError::Failed(format!("{}: {e}", parent.display())))?;
 
     let bar = crate::progress::bar(
-        0,
+        None,
         "rendering {bar:40} {pos}/{len} frames, {per_sec}, eta {eta}",
         args.quiet,
     );

@@ -41,7 +41,7 @@ pub fn run(args: &SimulateArgs) -> CliResult {
     prepare_out_dir(&args.out, args.force)?;
     let end_ms = (case.time.end_s * 1000.0).round() as u64;
     let pb = bar(
-        end_ms,
+        Some(end_ms),
         "{spinner} simulated {pos} / {len} ms [{bar:30}] {msg} ETA {eta}",
         args.quiet,
     );

@@ -2,9 +2,16 @@
 //! linking, velocities and the θ / bed analysis (ARCHITECTURE.md §1, §6).
 
 pub mod camera;
+pub mod detect;
+pub mod frames;
 pub mod jam;
+pub mod link;
 pub mod movie_writer;
+pub mod preview;
 pub mod render;
 pub mod spheres;
 pub mod theta;
+pub mod tracker;
+pub mod tracks;
 pub mod truth;
+pub mod velocity;

@@ -1,0 +1,1128 @@
+//! Bead detection for large (≈ 20–40 px) touching beads, bright on dark or dark on light
+//! (docs/tracking.md describes the method and its measured accuracy).
+//!
+//! 1. Background model ([`BeadModel`]): the tube's transverse brightness profile (a low — or,
+//!    for dark beads, high — percentile along the tube axis over a few frames), which removes the
+//!    tube walls and uneven lighting without needing the beads to move; the frames' noise level
+//!    and typical rim contrast, so every threshold is relative (normalisation); the apparent
+//!    outline radius, a prior for beads seen from one side.
+//! 2. Candidates: gradient voting (fast radial symmetry) on the contrast plane (background
+//!    subtracted, beads positive). Every pixel with a strong gradient votes, with its capped
+//!    gradient magnitude, for the point one bead radius up its gradient; votes pile up at bead
+//!    centres whether or not the beads touch. Votes are splatted into a half-resolution
+//!    accumulator, smoothed with a separable binomial, and its local maxima kept at a minimum
+//!    separation (0.5 diameters by default: a bead of the second layer sits 0.58 d from the
+//!    front beads around it).
+//! 3. Sub-pixel refinement on the outline, not the interior: rays from the candidate; on each,
+//!    the sharp steps of the contrast (ramps such as a shaded bead's terminator are rejected);
+//!    where the outside is flat, the outline as a clean-step integral (exact for an
+//!    anti-aliased step of any height); a robust, strength-weighted least-squares circle with
+//!    the radius prior. Straight from the vote when that fit is clean; otherwise from the circle
+//!    through most candidate steps (a small Hough search round the vote). The specular
+//!    highlight and the shading lie inside the disc, so they do not bias the centre.
+//! 4. Quality: `mass` = background-subtracted brightness integrated over the disc (8-bit grey
+//!    levels × px), and the fraction of the rim that was seen.
+
+use crate::camera::Polarity;
+use ndarray::Array2;
+use rayon::prelude::*;
+
+/// Detector parameters. Lengths in px of the picture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectParams {
+    /// Bead diameter in the picture (px). Paper: 4.8 mm × ≈ 6.9 px/mm ≈ 33 px (high-speed).
+    pub diameter_px: f64,
+    /// Minimum centre-to-centre distance of two detections, in diameters (default 0.5: beads
+    /// at different depths overlap in the picture).
+    pub min_separation: f64,
+    /// Rays cast to find the rim (default 32).
+    pub rays: usize,
+    /// Minimum fraction of the rays that must find the rim (default 0.25).
+    pub min_rim_fraction: f64,
+    /// Minimum vote, as a fraction of a typical bead's vote (default 0.08).
+    pub min_vote: f64,
+}
+
+impl DetectParams {
+    /// Defaults for beads of `diameter_px`.
+    pub fn new(diameter_px: f64) -> Self {
+        DetectParams {
+            diameter_px,
+            min_separation: 0.5,
+            rays: 32,
+            min_rim_fraction: 0.25,
+            min_vote: 0.08,
+        }
+    }
+
+    fn radius(&self) -> f64 {
+        0.5 * self.diameter_px
+    }
+}
+
+/// One bead found in a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detection {
+    /// Centre column (px, 0 = centre of the first pixel).
+    pub x: f64,
+    /// Centre row (px).
+    pub y: f64,
+    /// Background-subtracted brightness over the disc (8-bit grey levels × px; positive).
+    pub mass: f64,
+    /// Fitted rim radius (px).
+    pub radius: f64,
+    /// Fraction of the rays that found the rim (0–1).
+    pub rim_fraction: f64,
+}
+
+/// What the detector knows about a movie: polarity, background profile, noise and contrast.
+#[derive(Debug, Clone)]
+pub struct BeadModel {
+    /// Bead appearance.
+    pub polarity: Polarity,
+    /// True when the tube runs along the image rows (the profile is per row).
+    pub horizontal: bool,
+    /// Background brightness (0–1) per row (horizontal tube) or per column.
+    pub profile: Vec<f32>,
+    /// Pixel noise standard deviation (0–1 grey scale).
+    pub noise: f32,
+    /// Typical bead vote (rim contrast × rim length), from the sample frames.
+    pub vote_ref: f32,
+    /// Apparent outline radius (px) of well-seen beads in the sample frames: a prior for beads
+    /// whose rim is seen from one side only.
+    pub rim_radius: f64,
+}
+
+impl BeadModel {
+    /// Estimates the model from a few frames of the movie (the more the bed moves in them the
+    /// better; 8 is plenty). `polarity: None` decides bright or dark from the frames.
+    pub fn estimate(
+        frames: &[&Array2<f32>],
+        polarity: Option<Polarity>,
+        horizontal: bool,
+        params: &DetectParams,
+    ) -> Option<Self> {
+        let first = frames.first()?;
+        let (h, w) = first.dim();
+        if h < 3 || w < 3 || frames.iter().any(|f| f.dim() != (h, w)) {
+            return None;
+        }
+        let noise = noise_level(first);
+        let polarity = match polarity {
+            Some(p) => p,
+            None => choose_polarity(frames, horizontal, noise, params),
+        };
+        let mut model = BeadModel {
+            polarity,
+            horizontal,
+            profile: background_profile(frames, polarity, horizontal),
+            noise,
+            vote_ref: 0.0,
+            rim_radius: params.radius(),
+        };
+        model.vote_ref = model.measure_vote_ref(frames, params);
+        model.rim_radius = model.measure_rim_radius(frames, params);
+        Some(model)
+    }
+
+    fn sign(&self) -> f32 {
+        match self.polarity {
+            Polarity::Bright => 1.0,
+            Polarity::Dark => -1.0,
+        }
+    }
+
+    /// Smallest vote a real bead can have: a quarter of its rim at 8 noise σ of contrast.
+    fn vote_floor(&self, params: &DetectParams) -> f32 {
+        let contrast = (8.0 * self.noise).max(2.0 / 255.0);
+        (0.25 * VOTE_RING * params.radius()) as f32 * contrast
+    }
+
+    /// Typical rim step (0–1 grey) of a bead, from the reference vote.
+    fn rim_ref(&self, params: &DetectParams) -> f32 {
+        self.vote_ref / (VOTE_RING * params.radius()) as f32
+    }
+
+    fn measure_vote_ref(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f32 {
+        let floor = self.vote_floor(params);
+        let mut peaks: Vec<f32> = frames
+            .par_iter()
+            .map_init(Workspace::default, |ws, f| {
+                ws.candidates(f, self, params, None, floor)
+                    .iter()
+                    .map(|c| c.2)
+                    .collect::<Vec<_>>()
+            })
+            .flatten_iter()
+            .collect();
+        if peaks.len() < 4 {
+            return 4.0 * floor;
+        }
+        peaks.sort_by(f32::total_cmp);
+        peaks[peaks.len() * 4 / 5].max(floor)
+    }
+
+    fn measure_rim_radius(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f64 {
+        let mut radii: Vec<f64> = frames
+            .par_iter()
+            .map_init(Workspace::default, |ws, f| ws.detect(f, self, params))
+            .flatten_iter()
+            .filter(|d| d.rim_fraction >= 0.75)
+            .map(|d| d.radius)
+            .collect();
+        if radii.len() < 5 {
+            return params.radius();
+        }
+        let mid = radii.len() / 2;
+        *radii.select_nth_unstable_by(mid, f64::total_cmp).1
+    }
+}
+
+/// A bead's vote is its rim contrast times this many px per px of radius (the rim's length, 2π R).
+const VOTE_RING: f64 = std::f64::consts::TAU;
+
+/// Noise σ from second differences along rows (robust to smooth shading and edges).
+fn noise_level(img: &Array2<f32>) -> f32 {
+    let (h, w) = img.dim();
+    let mut d = Vec::with_capacity(h * w / 3 + 1);
+    for y in (0..h).step_by(3) {
+        let row = img.row(y);
+        for x in 1..w.saturating_sub(1) {
+            d.push((row[x - 1] - 2.0 * row[x] + row[x + 1]).abs());
+        }
+    }
+    if d.is_empty() {
+        return 1.0 / 255.0;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
+    (1.4826 * *m / 6f32.sqrt()).max(0.25 / 255.0)
+}
+
+/// The tube's background profile across the picture: per transverse line, a low (bright beads)
+/// or high (dark beads) percentile of all pixels along the axis in all sample frames.
+fn background_profile(frames: &[&Array2<f32>], polarity: Polarity, horizontal: bool) -> Vec<f32> {
+    let (h, w) = frames[0].dim();
+    let lines = if horizontal { h } else { w };
+    let q = match polarity {
+        Polarity::Bright => 0.05,
+        Polarity::Dark => 0.95,
+    };
+    let mut buf = Vec::new();
+    (0..lines)
+        .map(|t| {
+            buf.clear();
+            for f in frames {
+                if horizontal {
+                    buf.extend(f.row(t).iter().copied());
+                } else {
+                    buf.extend(f.column(t).iter().copied());
+                }
+            }
+            let k = ((buf.len() - 1) as f64 * q).round() as usize;
+            *buf.select_nth_unstable_by(k, f32::total_cmp).1
+        })
+        .collect()
+}
+
+/// Bright or dark: whichever sign of gradient voting piles up the stronger peaks.
+fn choose_polarity(
+    frames: &[&Array2<f32>],
+    horizontal: bool,
+    noise: f32,
+    params: &DetectParams,
+) -> Polarity {
+    let mut ws = Workspace::default();
+    let score = |polarity: Polarity, ws: &mut Workspace| {
+        let model = BeadModel {
+            polarity,
+            horizontal,
+            profile: background_profile(frames, polarity, horizontal),
+            noise,
+            vote_ref: 0.0,
+            rim_radius: params.radius(),
+        };
+        let floor = model.vote_floor(params);
+        let mut total = 0.0f64;
+        for f in frames.iter().take(3) {
+            let mut v: Vec<f32> = ws
+                .candidates(f, &model, params, None, floor)
+                .iter()
+                .map(|c| c.2)
+                .collect();
+            v.sort_by(|a, b| b.total_cmp(a));
+            total += v.iter().take(30).map(|&x| f64::from(x)).sum::<f64>();
+        }
+        total
+    };
+    let bright = score(Polarity::Bright, &mut ws);
+    let dark = score(Polarity::Dark, &mut ws);
+    if dark > bright {
+        Polarity::Dark
+    } else {
+        Polarity::Bright
+    }
+}
+
+/// Reusable buffers for one thread of detection (hot loops allocate nothing after warm-up).
+#[derive(Default)]
+pub struct Workspace {
+    con: Contrast,
+    acc: Vec<f32>,
+    tmp: Vec<f32>,
+    gx: Vec<f32>,
+    gy: Vec<f32>,
+    gm: Vec<f32>,
+    cands: Vec<(f64, f64, f32)>,
+    profile: Vec<f32>,
+    ray_r: Vec<f64>,
+    ray_w: Vec<f64>,
+    used: Vec<(f64, f64)>,
+    used_k: Vec<usize>,
+    inlier: Vec<bool>,
+    edges: Vec<(usize, f64, f64, f64)>,
+    scratch: ConsensusScratch,
+    ray_c: Vec<(f64, f64)>,
+    disc: Vec<(i32, i32)>,
+    disc_r: f64,
+}
+
+impl Workspace {
+    /// Bead candidates `(x, y, vote)` with vote ≥ `threshold`, strongest first, at least the
+    /// minimum separation apart. `weight_cap` bounds one pixel's vote.
+    fn candidates(
+        &mut self,
+        img: &Array2<f32>,
+        model: &BeadModel,
+        params: &DetectParams,
+        weight_cap: Option<f32>,
+        threshold: f32,
+    ) -> &[(f64, f64, f32)] {
+        self.con.fill(img, model);
+        self.vote(model, params, weight_cap);
+        self.smooth(img.dim());
+        self.peaks(img.dim(), params, threshold);
+        &self.cands
+    }
+
+    /// Gradient voting (on the contrast plane) into the half-resolution accumulator.
+    fn vote(&mut self, model: &BeadModel, params: &DetectParams, cap: Option<f32>) {
+        let (w, h) = (self.con.w, self.con.h);
+        let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
+        self.acc.clear();
+        self.acc.resize(hw * hh, 0.0);
+        self.gx.resize(w, 0.0);
+        self.gy.resize(w, 0.0);
+        self.gm.resize(w, 0.0);
+        if h < 3 || w < 3 {
+            return;
+        }
+        let data = &self.con.data;
+        let sigma_g = 0.433 * model.noise;
+        let thr = (4.0 * sigma_g).max(0.15 * model.rim_ref(params));
+        let thr2 = thr * thr;
+        let cap = cap.unwrap_or(f32::INFINITY);
+        let rv = (params.radius() - 0.5) as f32;
+        for y in 1..h - 1 {
+            let up = &data[(y - 1) * w..y * w];
+            let mid = &data[y * w..(y + 1) * w];
+            let dn = &data[(y + 1) * w..(y + 2) * w];
+            let (gx, gy) = (&mut self.gx[..w], &mut self.gy[..w]);
+            for x in 1..w - 1 {
+                gx[x] = 0.125
+                    * ((up[x + 1] - up[x - 1])
+                        + 2.0 * (mid[x + 1] - mid[x - 1])
+                        + (dn[x + 1] - dn[x - 1]));
+                gy[x] = 0.125
+                    * ((dn[x - 1] + 2.0 * dn[x] + dn[x + 1])
+                        - (up[x - 1] + 2.0 * up[x] + up[x + 1]));
+            }
+            let gm = &mut self.gm[..w];
+            for x in 1..w - 1 {
+                gm[x] = gx[x] * gx[x] + gy[x] * gy[x];
+            }
+            for x in 1..w - 1 {
+                let g2 = gm[x];
+                if g2 <= thr2 {
+                    continue;
+                }
+                let (ax, ay) = (gx[x], gy[x]);
+                let g = g2.sqrt();
+                let k = rv / g;
+                let u = (x as f32 + k * ax - 0.5) * 0.5;
+                let v = (y as f32 + k * ay - 0.5) * 0.5;
+                if u < 0.0 || v < 0.0 {
+                    continue;
+                }
+                let (iu, iv) = (u as usize, v as usize);
+                if iu + 1 >= hw || iv + 1 >= hh {
+                    continue;
+                }
+                let (fu, fv) = (u - iu as f32, v - iv as f32);
+                let wgt = g.min(cap);
+                let o = iv * hw + iu;
+                self.acc[o] += wgt * (1.0 - fu) * (1.0 - fv);
+                self.acc[o + 1] += wgt * fu * (1.0 - fv);
+                self.acc[o + hw] += wgt * (1.0 - fu) * fv;
+                self.acc[o + hw + 1] += wgt * fu * fv;
+            }
+        }
+    }
+
+    /// Separable binomial [1 4 6 4 1]/6 on the accumulator: unit weight at the centre, so a
+    /// peak's value is about the bead's total vote, not a density.
+    fn smooth(&mut self, (h, w): (usize, usize)) {
+        let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
+        self.tmp.clear();
+        self.tmp.resize(hw * hh, 0.0);
+        let k = [1.0 / 6.0, 4.0 / 6.0, 1.0, 4.0 / 6.0, 1.0 / 6.0];
+        for r in 0..hh {
+            let src = &self.acc[r * hw..(r + 1) * hw];
+            let dst = &mut self.tmp[r * hw..(r + 1) * hw];
+            for x in 2..hw.saturating_sub(2) {
+                dst[x] = k[0] * (src[x - 2] + src[x + 2])
+                    + k[1] * (src[x - 1] + src[x + 1])
+                    + k[2] * src[x];
+            }
+        }
+        self.acc.iter_mut().for_each(|v| *v = 0.0);
+        for r in 2..hh.saturating_sub(2) {
+            for x in 0..hw {
+                let t = |dr: usize| self.tmp[(r + dr - 2) * hw + x];
+                self.acc[r * hw + x] = k[0] * (t(0) + t(4)) + k[1] * (t(1) + t(3)) + k[2] * t(2);
+            }
+        }
+    }
+
+    /// Local maxima ≥ threshold, sub-cell interpolated, then non-maximum suppression.
+    fn peaks(&mut self, (h, w): (usize, usize), params: &DetectParams, threshold: f32) {
+        let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
+        self.cands.clear();
+        let a = &self.acc;
+        for r in 1..hh.saturating_sub(1) {
+            for x in 1..hw - 1 {
+                let c = a[r * hw + x];
+                if c < threshold {
+                    continue;
+                }
+                let at = |dr: isize, dx: isize| {
+                    a[(r as isize + dr) as usize * hw + (x as isize + dx) as usize]
+                };
+                // Strict on one side, non-strict on the other: plateaus give one peak.
+                if !(c > at(0, -1)
+                    && c >= at(0, 1)
+                    && c > at(-1, -1)
+                    && c > at(-1, 0)
+                    && c > at(-1, 1)
+                    && c >= at(1, -1)
+                    && c >= at(1, 0)
+                    && c >= at(1, 1))
+                {
+                    continue;
+                }
+                let sub = |l: f32, m: f32, rr: f32| {
+                    let den = l - 2.0 * m + rr;
+                    if den < 0.0 {
+                        (0.5 * (l - rr) / den).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    }
+                };
+                let dx = sub(at(0, -1), c, at(0, 1));
+                let dy = sub(at(-1, 0), c, at(1, 0));
+                let fx = 2.0 * (x as f64 + f64::from(dx)) + 0.5;
+                let fy = 2.0 * (r as f64 + f64::from(dy)) + 0.5;
+                self.cands.push((fx, fy, c));
+            }
+        }
+        self.cands.sort_by(|p, q| q.2.total_cmp(&p.2));
+        let sep = params.min_separation * params.diameter_px;
+        suppress(&mut self.cands, sep, |c| (c.0, c.1));
+    }
+
+    fn ensure_rays(&mut self, n: usize, radius: f64) {
+        if self.ray_c.len() != n {
+            self.ray_c = (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    (a.cos(), a.sin())
+                })
+                .collect();
+        }
+        if self.disc_r != radius {
+            let ri = radius.ceil() as i32;
+            self.disc = (-ri..=ri)
+                .flat_map(|dy| (-ri..=ri).map(move |dx| (dx, dy)))
+                .filter(|&(dx, dy)| f64::from(dx * dx + dy * dy) <= radius * radius)
+                .collect();
+            self.disc_r = radius;
+        }
+    }
+
+    /// Refines one candidate on its rim; `None` when too little rim is seen.
+    ///
+    /// Fast path: the rim fit straight from the vote, kept when it is clean (most rays on a
+    /// circle of the expected radius near the vote). Otherwise every strong drop on every ray
+    /// is a rim candidate (a shaded bead's terminator, a neighbour's highlight and the true
+    /// outline all give drops); the circle through the most of them (a small Hough search
+    /// around the vote) picks the outline, and the rim fit starts from it.
+    fn refine(
+        &mut self,
+        con: &Contrast,
+        model: &BeadModel,
+        params: &DetectParams,
+        start: (f64, f64),
+    ) -> Option<Detection> {
+        let radius = params.radius();
+        let n = params.rays.max(8);
+        self.ensure_rays(n, radius);
+        let quick = self
+            .rim_fit(
+                con,
+                model,
+                params,
+                (start.0, start.1, model.rim_radius),
+                CLEAN_RAYS,
+            )
+            .filter(|&(cx, cy, rho, inl, gap)| {
+                inl as f64 >= CLEAN_RAYS * n as f64
+                    && gap as f64 <= CLEAN_GAP * n as f64
+                    && (rho - model.rim_radius).abs() <= CLEAN_RADIUS_PX
+                    && (cx - start.0).hypot(cy - start.1) <= NEAR_PX
+            });
+        let (cx, cy, rho, inliers) = match quick.map(|(a, b, c, d, e)| (a, b, c, (d, e))) {
+            Some(fit) => fit,
+            None => {
+                let circle = self.wide_consensus(con, model, params, start)?;
+                let (a, b, c, d, e) = self.rim_fit(con, model, params, circle, 0.0)?;
+                (a, b, c, (d, e))
+            }
+        };
+        let (cx, cy, rho, inliers) = (cx, cy, rho, inliers.0);
+        if !(0.8 * radius..=1.2 * radius).contains(&rho) {
+            return None;
+        }
+        let (w, h) = (con.w, con.h);
+        if !(cx > -0.5 && cy > -0.5 && cx < w as f64 - 0.5 && cy < h as f64 - 0.5) {
+            return None;
+        }
+        let (ix, iy) = (cx.round() as i32, cy.round() as i32);
+        let mut mass = 0.0f64;
+        for &(dx, dy) in &self.disc {
+            let (x, y) = (ix + dx, iy + dy);
+            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
+                mass += f64::from(con.data[y as usize * w + x as usize]);
+            }
+        }
+        Some(Detection {
+            x: cx,
+            y: cy,
+            mass: 255.0 * mass,
+            radius: rho,
+            rim_fraction: inliers as f64 / n as f64,
+        })
+    }
+
+    fn min_step(model: &BeadModel, params: &DetectParams) -> f64 {
+        f64::from((5.0 * 0.7 * model.noise).max(0.15 * model.rim_ref(params)))
+    }
+
+    /// Every strong drop on every ray from `start` within ±(SEARCH_PX + 15 %) of the radius,
+    /// then the consensus circle through them.
+    fn wide_consensus(
+        &mut self,
+        con: &Contrast,
+        model: &BeadModel,
+        params: &DetectParams,
+        (x0, y0): (f64, f64),
+    ) -> Option<(f64, f64, f64)> {
+        let radius = params.radius();
+        let min_step = Self::min_step(model, params);
+        let lo = (0.85 * radius - SEARCH_PX).max(1.0);
+        let hi = 1.15 * radius + SEARCH_PX;
+        self.edges.clear();
+        for k in 0..self.ray_c.len() {
+            let dir = self.ray_c[k];
+            let edges = &mut self.edges;
+            ray_drops(
+                con,
+                (x0, y0),
+                dir,
+                (lo, hi),
+                min_step,
+                &mut self.profile,
+                |r, st| {
+                    edges.push((k, x0 + r * dir.0, y0 + r * dir.1, st));
+                },
+            );
+        }
+        consensus(&self.edges, (x0, y0), radius, &mut self.scratch)
+    }
+
+    /// The rim fit from a circle: rays from its centre, on each the drop nearest the circle
+    /// (as a clean-step integral where the outside is flat), a robust least-squares circle;
+    /// twice, the second time in a narrower band; stops early when fewer than `give_up_below`
+    /// of the rays are inliers. Returns (x, y, radius, inlier rays, widest gap in rays).
+    fn rim_fit(
+        &mut self,
+        con: &Contrast,
+        model: &BeadModel,
+        params: &DetectParams,
+        (mut cx, mut cy, mut rho): (f64, f64, f64),
+        give_up_below: f64,
+    ) -> Option<(f64, f64, f64, usize, usize)> {
+        let n = self.ray_c.len();
+        let min_step = Self::min_step(model, params);
+        let min_rays = ((params.min_rim_fraction * n as f64).ceil() as usize).max(6);
+        let mut inliers = 0;
+        for pass in 0..2 {
+            let near = if pass == 0 { NEAR_PX } else { FINAL_NEAR_PX };
+            self.ray_r.clear();
+            self.ray_w.clear();
+            self.used.clear();
+            self.used_k.clear();
+            for k in 0..n {
+                let dir = self.ray_c[k];
+                let mut best: Option<(f64, f64)> = None;
+                ray_drops(
+                    con,
+                    (cx, cy),
+                    dir,
+                    (rho - NEAR_PX - 1.0, rho + NEAR_PX + 1.0),
+                    min_step,
+                    &mut self.profile,
+                    |r, st| {
+                        if (r - rho).abs() <= near
+                            && best.is_none_or(|(br, _)| (r - rho).abs() < (br - rho).abs())
+                        {
+                            best = Some((r, st));
+                        }
+                    },
+                );
+                let clean = best
+                    .and_then(|(r, _)| clean_step(&self.profile, rho - NEAR_PX - 2.0, r, min_step))
+                    .filter(|(r, _)| (r - rho).abs() <= near);
+                let pick = match (clean, best) {
+                    (Some((r, st)), _) => Some((r, st)),
+                    (None, Some((r, st))) => Some((r, UNCLEAN_WEIGHT * st)),
+                    (None, None) => None,
+                };
+                if let Some((r, st)) = pick {
+                    self.ray_r.push(r);
+                    self.ray_w.push(st);
+                    self.used.push(dir);
+                    self.used_k.push(k);
+                }
+            }
+            if self.used.len() < min_rays {
+                return None;
+            }
+            let (dx, dy, r, inl) = robust_circle(
+                &self.used,
+                &self.ray_r,
+                &self.ray_w,
+                model.rim_radius,
+                &mut self.inlier,
+            )?;
+            if inl < min_rays || dx.hypot(dy) > if pass == 0 { SEARCH_PX } else { NEAR_PX } {
+                return None;
+            }
+            cx += dx;
+            cy += dy;
+            rho = r;
+            inliers = inl;
+            if (inl as f64) < give_up_below * n as f64 {
+                return None;
+            }
+            if pass > 0 && dx * dx + dy * dy < 0.0025 {
+                break;
+            }
+        }
+        // Widest run of rays (in ray steps) without an inlier: a rim seen from one side only.
+        let ks: Vec<usize> = self
+            .used_k
+            .iter()
+            .zip(&self.inlier)
+            .filter(|(_, &i)| i)
+            .map(|(&k, _)| k)
+            .collect();
+        let gap = match (ks.first(), ks.last()) {
+            (Some(&a), Some(&b)) => ks
+                .windows(2)
+                .map(|p| p[1] - p[0])
+                .chain(std::iter::once(a + n - b))
+                .max()
+                .unwrap_or(n),
+            _ => n,
+        };
+        Some((cx, cy, rho, inliers, gap))
+    }
+}
+
+/// A fit straight from the vote is kept when at least this fraction of the rays agree …
+const CLEAN_RAYS: f64 = 0.6;
+/// … with no run of rays longer than this fraction of the circle missing the rim …
+const CLEAN_GAP: f64 = 0.25;
+/// … on a radius within this (px) of the movie's typical outline radius.
+const CLEAN_RADIUS_PX: f64 = 0.4;
+
+/// How far (px) beyond ±15 % of the radius the first search looks for the rim, and how far
+/// the consensus centre may lie from the vote.
+const SEARCH_PX: f64 = 3.0;
+/// Half-width (px) of the band around the consensus circle in which a ray's drop counts.
+const NEAR_PX: f64 = 1.5;
+/// The same band in the later passes, once the circle is close.
+const FINAL_NEAR_PX: f64 = 0.75;
+
+/// Weight, relative to a clean step, of a ray whose outline is only a drop or rise among
+/// other structure (a touching neighbour, a bead behind).
+const UNCLEAN_WEIGHT: f64 = 0.25;
+
+/// The outline along a ray where it is a clean step from the bead to a flat, darker outside
+/// (a gap, the tube, a dimmer bead behind): the integral of the profile normalised between
+/// the outside level and the bead's level extrapolated from just inside (so the limb's
+/// darkening does not pull it in), which puts an anti-aliased step exactly at its edge
+/// whatever its height. `prof` holds samples every 0.5 px from radius `r0`; `rho` is where
+/// the step's steepest part lies on this ray. Returns (radius, step height).
+fn clean_step(prof: &[f32], r0: f64, rho: f64, min_step: f64) -> Option<(f64, f64)> {
+    const STEP: f64 = 0.5;
+    // Sample index of the step; everything below is whole samples (0.5 px) from it.
+    let jb = ((rho - r0) / STEP).round();
+    if jb < 5.0 || jb as usize + 5 >= prof.len() {
+        return None;
+    }
+    let jb = jb as usize;
+    let at = |j: usize| f64::from(prof[j]);
+    let (l1, l2) = (at(jb - 3), at(jb - 5));
+    let (o1, o2) = (at(jb + 4), at(jb + 5));
+    let out = 0.5 * (o1 + o2);
+    let step = l1 - out;
+    if step < min_step || (o1 - o2).abs() > 0.25 * step || l2 < l1 - 0.5 * step {
+        return None;
+    }
+    let slope = (l2 - l1).clamp(0.0, 0.3 * step);
+    let base = r0 + STEP * jb as f64;
+    let mut r_e = base - 1.25;
+    for (k, j) in (jb - 2..=jb + 5).enumerate() {
+        // Bead level extrapolated from 1.5 px inside, at this sample's radius.
+        let inside = l1 - slope * STEP * (k as f64 + 1.0);
+        let w = ((at(j) - out) / (inside - out)).clamp(0.0, 1.0);
+        r_e += w * STEP;
+    }
+    Some((r_e, step))
+}
+
+/// Edges more than this far (px) inside a candidate circle count against it …
+const INSIDE_PX: f64 = 1.5;
+/// … with this weight each (a rim edge on the circle counts 1).
+const INSIDE_PENALTY: f32 = 0.2;
+
+/// The circle (centre, radius) through the most rim candidates `(ray, x, y, strength)`: a
+/// coarse-to-fine search of centres within `SEARCH_PX` of `start`, radii within ±20 % of
+/// `radius`, each candidate voting with a triangular weight for the radius it implies, less
+/// `INSIDE_PENALTY` for each candidate well inside the circle.
+fn consensus(
+    edges: &[(usize, f64, f64, f64)],
+    start: (f64, f64),
+    radius: f64,
+    scratch: &mut ConsensusScratch,
+) -> Option<(f64, f64, f64)> {
+    if edges.len() < 6 {
+        return None;
+    }
+    const BIN: f32 = 0.25;
+    let r_lo = (0.8 * radius) as f32;
+    let nb = ((0.4 * radius) as f32 / BIN).ceil() as usize + 1;
+    let inside_bins = (INSIDE_PX as f32 / BIN).round() as usize;
+    let ConsensusScratch { ex, ey, bins, hist } = scratch;
+    ex.clear();
+    ey.clear();
+    ex.extend(edges.iter().map(|e| (e.1 - start.0) as f32));
+    ey.extend(edges.iter().map(|e| (e.2 - start.1) as f32));
+    let mut score = |dx: f32, dy: f32| {
+        // Radius bin of every candidate (a loop the compiler vectorises) …
+        bins.clear();
+        bins.extend(ex.iter().zip(ey.iter()).map(|(&x, &y)| {
+            let (u, v) = (x - dx, y - dy);
+            ((u * u + v * v).sqrt() - r_lo) / BIN + 1.0
+        }));
+        // … then a histogram with linear splitting; bin 0 collects everything inside.
+        hist.clear();
+        hist.resize(nb + 2, 0.0);
+        let mut below = 0.0f32;
+        for &f in bins.iter() {
+            if f < 0.0 {
+                below += 1.0;
+            } else if f < (nb + 1) as f32 {
+                let i = f as usize;
+                let t = f - i as f32;
+                hist[i] += 1.0 - t;
+                hist[i + 1] += t;
+            }
+        }
+        // Bins 3 wide (±0.375 … ±0.625 px): a triangular window over radius.
+        let mut best = (f32::NEG_INFINITY, 0.0f32);
+        let mut inside = below;
+        for i in 1..=nb {
+            if i > inside_bins {
+                inside += hist[i - 1 - inside_bins];
+            }
+            let v = 0.5 * hist[i - 1] + hist[i] + 0.5 * hist[i + 1] - INSIDE_PENALTY * inside;
+            if v > best.0 {
+                best = (v, r_lo + (i as f32 - 1.0) * BIN);
+            }
+        }
+        best
+    };
+    let mut best = (f32::NEG_INFINITY, 0.0f32, 0.0f32, radius as f32);
+    let coarse = SEARCH_PX as i32;
+    for iy in -coarse..=coarse {
+        for ix in -coarse..=coarse {
+            let (dx, dy) = (ix as f32, iy as f32);
+            let (v, r) = score(dx, dy);
+            if v > best.0 {
+                best = (v, dx, dy, r);
+            }
+        }
+    }
+    let (bx, by) = (best.1, best.2);
+    for iy in -2..=2 {
+        for ix in -2..=2 {
+            let (dx, dy) = (bx + 0.25 * ix as f32, by + 0.25 * iy as f32);
+            let (v, r) = score(dx, dy);
+            if v > best.0 {
+                best = (v, dx, dy, r);
+            }
+        }
+    }
+    Some((
+        start.0 + f64::from(best.1),
+        start.1 + f64::from(best.2),
+        f64::from(best.3),
+    ))
+}
+
+/// Buffers of [`consensus`].
+#[derive(Default)]
+struct ConsensusScratch {
+    ex: Vec<f32>,
+    ey: Vec<f32>,
+    bins: Vec<f32>,
+    hist: Vec<f32>,
+}
+
+/// Keeps items (sorted strongest first) that lie at least `sep` from every stronger kept one.
+fn suppress<T>(items: &mut Vec<T>, sep: f64, pos: impl Fn(&T) -> (f64, f64)) {
+    let sep2 = sep * sep;
+    let mut kept: Vec<(f64, f64)> = Vec::with_capacity(items.len());
+    items.retain(|it| {
+        let (x, y) = pos(it);
+        let clash = kept
+            .iter()
+            .any(|&(kx, ky)| (kx - x) * (kx - x) + (ky - y) * (ky - y) < sep2);
+        if !clash {
+            kept.push((x, y));
+        }
+        !clash
+    });
+}
+
+/// The frame as bead contrast: sign-corrected, background-subtracted (beads positive).
+#[derive(Default)]
+struct Contrast {
+    data: Vec<f32>,
+    w: usize,
+    h: usize,
+}
+
+impl Contrast {
+    fn fill(&mut self, img: &Array2<f32>, model: &BeadModel) {
+        let (h, w) = img.dim();
+        (self.w, self.h) = (w, h);
+        self.data.clear();
+        self.data.reserve(w * h);
+        let s = model.sign();
+        let prof = &model.profile;
+        for (y, row) in img.rows().into_iter().enumerate() {
+            if model.horizontal {
+                let b = prof[y.min(prof.len() - 1)];
+                self.data.extend(row.iter().map(|&v| s * (v - b)));
+            } else {
+                self.data.extend(
+                    row.iter()
+                        .zip(prof.iter().chain(std::iter::repeat(&0.0)))
+                        .map(|(&v, &b)| s * (v - b)),
+                );
+            }
+        }
+    }
+
+    /// Bilinear sample; `None` outside the picture.
+    #[inline]
+    fn sample(&self, x: f64, y: f64) -> Option<f32> {
+        let (w, h) = (self.w, self.h);
+        if !(x >= 0.0 && y >= 0.0 && x <= (w - 1) as f64 && y <= (h - 1) as f64) {
+            return None;
+        }
+        let (ix, iy) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
+        let (fx, fy) = ((x - ix as f64) as f32, (y - iy as f64) as f32);
+        let o = iy * w + ix;
+        let d = &self.data;
+        let top = d[o] + fx * (d[o + 1] - d[o]);
+        let bot = d[o + w] + fx * (d[o + w + 1] - d[o + w]);
+        Some(top + fy * (bot - top))
+    }
+}
+
+/// Calls `found(r, step)` for every strong inside→outside drop along one ray between radii
+/// `lo..hi`: local maxima of the 2-px drop D_j = (P[j−2] + P[j−1]) − (P[j+1] + P[j+2]) of the
+/// profile P sampled every 0.5 px, at least `min_step` high and `DROP_FRACTION` of the ray's
+/// strongest, at sub-sample radius (parabola through the maximum). Rays leaving the picture
+/// give nothing.
+#[allow(clippy::too_many_arguments)]
+fn ray_drops(
+    con: &Contrast,
+    (cx, cy): (f64, f64),
+    (c, s): (f64, f64),
+    (lo, hi): (f64, f64),
+    min_step: f64,
+    prof: &mut Vec<f32>,
+    mut found: impl FnMut(f64, f64),
+) {
+    const STEP: f64 = 0.5;
+    let r0 = lo - 2.0 * STEP;
+    let ns = ((hi - lo) / STEP).ceil() as usize + 5;
+    prof.clear();
+    for j in 0..ns {
+        let r = r0 + STEP * j as f64;
+        match con.sample(cx + r * c, cy + r * s) {
+            Some(v) => prof.push(v),
+            None => return,
+        }
+    }
+    // |D|: the outline of a bead against a darker background or a darker neighbour is a drop,
+    // against a brighter touching neighbour a rise.
+    let d = |j: usize| f64::from((prof[j - 2] + prof[j - 1]) - (prof[j + 1] + prof[j + 2])).abs();
+    let strongest = (2..ns - 2).map(d).fold(0.0, f64::max);
+    let floor = (2.0 * min_step).max(DROP_FRACTION * strongest);
+    for j in 3..ns - 3 {
+        let m = d(j);
+        if m < floor || m < d(j - 1) || m <= d(j + 1) {
+            continue;
+        }
+        // A rim is sharp: nearly all of the change over ±2.5 px happens within ±1 px. A
+        // terminator or a limb's shading is a ramp and fails this.
+        let wide = (j.checked_sub(5).map(|a| prof[a]), prof.get(j + 5).copied());
+        if let (Some(a), Some(b)) = wide {
+            if m < SHARPNESS * 2.0 * f64::from(a - b).abs() {
+                continue;
+            }
+        }
+        let (l, r) = (d(j - 1), d(j + 1));
+        let den = l - 2.0 * m + r;
+        let off = if den < 0.0 {
+            (0.5 * (l - r) / den).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        found(r0 + STEP * (j as f64 + off), 0.5 * m);
+    }
+}
+
+/// Least ratio of a rim candidate's 2-px change to its 5-px change (1 for a sharp step).
+const SHARPNESS: f64 = 0.5;
+
+/// A drop along a ray is a rim candidate when at least this fraction of the ray's strongest.
+const DROP_FRACTION: f64 = 0.25;
+
+/// Weight of the radius prior, in rays of average weight.
+const PRIOR_RAYS: f64 = 6.0;
+
+/// Weighted least-squares circle r_k = ρ + δx cos φ_k + δy sin φ_k with outlier rejection;
+/// returns (δx, δy, ρ, inliers).
+fn robust_circle(
+    dirs: &[(f64, f64)],
+    r: &[f64],
+    w: &[f64],
+    rho_prior: f64,
+    inlier: &mut Vec<bool>,
+) -> Option<(f64, f64, f64, usize)> {
+    inlier.clear();
+    inlier.resize(r.len(), true);
+    let mut sol = None;
+    let prior_w = PRIOR_RAYS * w.iter().sum::<f64>() / w.len().max(1) as f64;
+    for _ in 0..4 {
+        let (mut m, mut b) = ([[0.0f64; 3]; 3], [0.0f64; 3]);
+        m[0][0] += prior_w;
+        b[0] += prior_w * rho_prior;
+        for k in 0..r.len() {
+            if !inlier[k] {
+                continue;
+            }
+            let a = [1.0, dirs[k].0, dirs[k].1];
+            for i in 0..3 {
+                for j in 0..3 {
+                    m[i][j] += w[k] * a[i] * a[j];
+                }
+                b[i] += w[k] * a[i] * r[k];
+            }
+        }
+        let x = solve3(m, b)?;
+        let res: Vec<f64> = (0..r.len())
+            .map(|k| r[k] - (x[0] + x[1] * dirs[k].0 + x[2] * dirs[k].1))
+            .collect();
+        let mut abs: Vec<f64> = res
+            .iter()
+            .zip(inlier.iter())
+            .filter(|(_, &i)| i)
+            .map(|(e, _)| e.abs())
+            .collect();
+        let mid = abs.len() / 2;
+        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let limit = (2.5 * 1.4826 * mad).clamp(0.6, 2.0);
+        let mut changed = false;
+        for k in 0..r.len() {
+            let keep = res[k].abs() <= limit;
+            changed |= keep != inlier[k];
+            inlier[k] = keep;
+        }
+        sol = Some((x[1], x[2], x[0]));
+        if !changed {
+            break;
+        }
+    }
+    let (dx, dy, rho) = sol?;
+    Some((dx, dy, rho, inlier.iter().filter(|&&i| i).count()))
+}
+
+/// Solves a 3×3 symmetric system by Cramer's rule; `None` when ill-conditioned (rim seen from
+/// one side only).
+fn solve3(m: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(&m);
+    let scale = m[0][0].powi(3);
+    if d.is_nan() || d.abs() <= 1e-4 * scale {
+        return None;
+    }
+    let mut x = [0.0; 3];
+    for (i, xi) in x.iter_mut().enumerate() {
+        let mut mi = m;
+        for r in 0..3 {
+            mi[r][i] = b[r];
+        }
+        *xi = det(&mi) / d;
+    }
+    Some(x)
+}
+
+impl Workspace {
+    /// Detects the beads of one frame.
+    pub fn detect(
+        &mut self,
+        img: &Array2<f32>,
+        model: &BeadModel,
+        params: &DetectParams,
+    ) -> Vec<Detection> {
+        let (h, w) = img.dim();
+        if h < 3 || w < 3 || model.profile.len() != if model.horizontal { h } else { w } {
+            return Vec::new();
+        }
+        let threshold = model
+            .vote_floor(params)
+            .max(params.min_vote as f32 * model.vote_ref);
+        let cap = model.rim_ref(params);
+        let cands = self
+            .candidates(img, model, params, Some(cap), threshold)
+            .to_vec();
+        let con = std::mem::take(&mut self.con);
+        let mut found: Vec<(Detection, f32)> = cands
+            .iter()
+            .filter_map(|&(x, y, v)| self.refine(&con, model, params, (x, y)).map(|d| (d, v)))
+            .collect();
+        self.con = con;
+        // Two candidates may converge on one bead: keep the one with more rim seen.
+        found.sort_by(|a, b| {
+            (b.0.rim_fraction, b.1)
+                .partial_cmp(&(a.0.rim_fraction, a.1))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        suppress(
+            &mut found,
+            0.8 * params.min_separation * params.diameter_px,
+            |d| (d.0.x, d.0.y),
+        );
+        let mut out: Vec<Detection> = found.into_iter().map(|d| d.0).collect();
+        out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+        out
+    }
+}
+
+/// Detects the beads of one frame with fresh buffers (see [`Workspace::detect`] to reuse them).
+pub fn detect(img: &Array2<f32>, model: &BeadModel, params: &DetectParams) -> Vec<Detection> {
+    Workspace::default().detect(img, model, params)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn circle_fit_recovers_offset_and_radius() {
+        let n = 24;
+        let dirs: Vec<(f64, f64)> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        // Rim of radius 16 centred at (0.4, -0.3) seen from the origin, two outliers.
+        let mut r: Vec<f64> = dirs
+            .iter()
+            .map(|&(c, s)| 16.0 + 0.4 * c - 0.3 * s)
+            .collect();
+        r[3] -= 5.0;
+        r[10] += 4.0;
+        let w = vec![1.0; n];
+        let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w, 16.0, &mut Vec::new()).unwrap();
+        assert!((dx - 0.4).abs() < 1e-9 && (dy + 0.3).abs() < 1e-9 && (rho - 16.0).abs() < 1e-9);
+        assert_eq!(inl, n - 2);
+    }
+
+    #[test]
+    fn single_disc_is_found_at_its_centre() {
+        let (h, w) = (80, 120);
+        let (cx, cy, r) = (57.3, 38.6, 16.0);
+        let img = Array2::from_shape_fn((h, w), |(y, x)| {
+            // 4×4 supersampled disc, 0.1 on 0.8.
+            let mut cov = 0.0;
+            for sy in 0..4 {
+                for sx in 0..4 {
+                    let px = x as f64 - 0.375 + 0.25 * f64::from(sx);
+                    let py = y as f64 - 0.375 + 0.25 * f64::from(sy);
+                    if (px - cx).powi(2) + (py - cy).powi(2) <= r * r {
+                        cov += 1.0 / 16.0;
+                    }
+                }
+            }
+            (0.1 + 0.7 * cov) as f32
+        });
+        let params = DetectParams::new(2.0 * r);
+        let model = BeadModel::estimate(&[&img], None, true, &params).unwrap();
+        assert_eq!(model.polarity, Polarity::Bright);
+        let d = detect(&img, &model, &params);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert!(
+            (d[0].x - cx).abs() < 0.05 && (d[0].y - cy).abs() < 0.05,
+            "{:?}",
+            d[0]
+        );
+        assert!((d[0].radius - r).abs() < 0.6);
+        // 8-bit grey levels × px: 0.7 × 255 × π r².
+        let ideal = 0.7 * 255.0 * std::f64::consts::PI * r * r;
+        assert!((d[0].mass / ideal - 1.0).abs() < 0.1, "{}", d[0].mass);
+    }
+}
