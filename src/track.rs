@@ -191,6 +191,15 @@ pub fn run(args: &TrackArgs) -> CliResult {
             args.out.display()
         )));
     }
+    for out in std::iter::once(&args.out).chain(args.preview_out.as_ref()) {
+        let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
+        if dir.is_some_and(|d| !d.is_dir()) {
+            return Err(input(format!(
+                "{}: the directory to write into does not exist",
+                out.display()
+            )));
+        }
+    }
     let decoder = frames::open(&args.input).map_err(|e| input(e.to_string()))?;
     let (cam, from_file) = camera(args, decoder.size())?;
     let range = args.frames.unwrap_or_default();

@@ -193,6 +193,18 @@ fn bad_input_exits_2_with_a_clear_message() {
         &["track", &d("mixed"), "--out", &out, cam[0], cam[1]],
         "mixed size",
     );
+    // Output into a directory that does not exist.
+    expect_input_error(
+        &[
+            "track",
+            &d("empty"),
+            "--out",
+            &d("no/such/dir/t.csv"),
+            cam[0],
+            cam[1],
+        ],
+        "does not exist",
+    );
     // No scale at all.
     support::write_png_frames(Path::new(&d("ok")), &[blank(2496), blank(2496)]);
     expect_input_error(&["track", &d("ok"), "--out", &out], "--px-per-mm");

@@ -180,15 +180,6 @@ impl Linker {
         });
         done
     }
-
-    /// The tracks so far (active and finished, including short ones), for previews.
-    pub fn snapshot(&self) -> Vec<Track> {
-        self.done
-            .iter()
-            .cloned()
-            .chain(self.active.iter().map(|a| a.track.clone()))
-            .collect()
-    }
 }
 
 /// Buckets of detection indices on a square grid of cell `cell`.
