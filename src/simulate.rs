@@ -20,10 +20,10 @@ pub struct SimulateArgs {
     /// (repeatable; values in SI units).
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
-    /// Worker threads for the DEM force loop [default: all cores]. The same count gives
-    /// identical output.
-    #[arg(long)]
-    pub threads: Option<usize>,
+    /// Worker threads for the DEM (the same count gives identical output). Default 1: on
+    /// 2 cores the threaded step is not yet faster (see README, Speed).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// Overwrite a non-empty --out directory.
     #[arg(long)]
     pub force: bool,
@@ -34,9 +34,7 @@ pub struct SimulateArgs {
 
 pub fn run(args: &SimulateArgs) -> CliResult {
     let case = load_case(&args.case, &args.set).map_err(|e| CliError::Input(e.to_string()))?;
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = args.threads.max(1);
     let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
     prepare_out_dir(&args.out, args.force)?;
     let end_ms = (case.time.end_s * 1000.0).round() as u64;
