@@ -8,6 +8,7 @@ mod outdir;
 mod progress;
 mod render;
 mod simulate;
+mod theta;
 mod track;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Find and link the beads of a movie; write tracks.csv.
     Track(Box<track::TrackArgs>),
+    /// Granular temperature of wall particles (Eq. 3), 10·log θ diagram, V_rms, jams.
+    Theta(theta::ThetaArgs),
 }
 
 fn main() {
@@ -45,6 +48,7 @@ fn main() {
         Command::Bench(a) => bench::run(a),
         Command::Render(a) => render::run(a),
         Command::Track(a) => track::run(a),
+        Command::Theta(a) => theta::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -3,6 +3,7 @@
 
 pub mod camera;
 pub mod detect;
+pub mod diagram;
 pub mod frames;
 pub mod jam;
 pub mod link;

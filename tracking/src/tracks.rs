@@ -89,12 +89,92 @@ pub fn write_csv(path: &Path, rows: &[TrackRow]) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Reads `tracks.csv`; errors name the file and line.
+/// The columns of tracks.csv, in order.
+pub const COLUMNS: [&str; 10] = [
+    "frame",
+    "time_s",
+    "particle",
+    "x",
+    "y",
+    "axial_mm",
+    "transverse_mm",
+    "u_m_s",
+    "v_m_s",
+    "mass",
+];
+
+/// Reads `tracks.csv` (extra columns are ignored, column order is free). Errors name the
+/// file, the line and the column: a missing column, a cell that is not a number, frames out
+/// of order.
 pub fn read_csv(path: &Path) -> Result<Vec<TrackRow>, String> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    r.deserialize()
-        .map(|row| row.map_err(|e| format!("{}: {e}", path.display())))
-        .collect()
+    let file = path.display();
+    let mut r = csv::Reader::from_path(path).map_err(|e| format!("{file}: {e}"))?;
+    let header = r
+        .headers()
+        .map_err(|e| format!("{file}: line 1: {e}"))?
+        .clone();
+    let mut idx = [0usize; 10];
+    for (k, name) in COLUMNS.iter().enumerate() {
+        idx[k] = header
+            .iter()
+            .position(|h| h.trim() == *name)
+            .ok_or_else(|| {
+                format!(
+                    "{file}: line 1: missing column `{name}` (expected {})",
+                    COLUMNS.join(",")
+                )
+            })?;
+    }
+    let mut out = Vec::new();
+    let mut last_frame = 0usize;
+    for (i, rec) in r.records().enumerate() {
+        let line = i + 2;
+        let rec = rec.map_err(|e| format!("{file}: line {line}: {e}"))?;
+        let num = |k: usize| -> Result<f64, String> {
+            let cell = rec.get(idx[k]).unwrap_or("").trim();
+            cell.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    format!(
+                        "{file}: line {line}, column `{}`: expected a number, got `{cell}`",
+                        COLUMNS[k]
+                    )
+                })
+        };
+        let int = |k: usize| -> Result<usize, String> {
+            let v = num(k)?;
+            if v >= 0.0 && v.fract() == 0.0 {
+                Ok(v as usize)
+            } else {
+                Err(format!(
+                    "{file}: line {line}, column `{}`: expected a whole number ≥ 0, got {v}",
+                    COLUMNS[k]
+                ))
+            }
+        };
+        let row = TrackRow {
+            frame: int(0)?,
+            time_s: num(1)?,
+            particle: int(2)?,
+            x: num(3)?,
+            y: num(4)?,
+            axial_mm: num(5)?,
+            transverse_mm: num(6)?,
+            u_m_s: num(7)?,
+            v_m_s: num(8)?,
+            mass: num(9)?,
+        };
+        if row.frame < last_frame {
+            return Err(format!(
+                "{file}: line {line}, column `frame`: rows must be sorted by frame ({} after {last_frame})",
+                row.frame
+            ));
+        }
+        last_frame = row.frame;
+        out.push(row);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -129,5 +209,35 @@ mod tests {
             text.starts_with("frame,time_s,particle,x,y,axial_mm,transverse_mm,u_m_s,v_m_s,mass\n")
         );
         assert_eq!(read_csv(&p).unwrap(), rows);
+    }
+
+    #[test]
+    fn bad_tables_name_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        let head = "frame,time_s,particle,x,y,axial_mm,transverse_mm,u_m_s,v_m_s,mass\n";
+        let cases = [
+            (
+                "frame,time_s,particle,x,y\n0,0,0,1,1\n".to_string(),
+                "line 1: missing column `axial_mm`",
+            ),
+            (
+                format!("{head}0,0,0,1,1,2,3,abc,0,9\n"),
+                "line 2, column `u_m_s`: expected a number, got `abc`",
+            ),
+            (
+                format!("{head}1,0,0,1,1,2,3,0,0,9\n0,0,0,1,1,2,3,0,0,9\n"),
+                "line 3, column `frame`: rows must be sorted",
+            ),
+            (
+                format!("{head}0.5,0,0,1,1,2,3,0,0,9\n"),
+                "line 2, column `frame`: expected a whole number",
+            ),
+        ];
+        for (text, words) in cases {
+            std::fs::write(&p, text).unwrap();
+            let e = read_csv(&p).unwrap_err();
+            assert!(e.contains(words), "{e}");
+        }
     }
 }

@@ -1,0 +1,192 @@
+//! `fluidbed theta tracks.csv --out ANALYSIS`: granular temperature of wall particles per
+//! frame and axial bin (Eq. 3), the 10·log θ diagram, V_rms per bin (Eq. 4) and jams.
+
+use crate::error::{CliError, CliResult};
+use crate::outdir::prepare_out_dir;
+use clap::Args;
+use fluidbed_sim::output::atomic::write_atomic;
+use fluidbed_tracking::diagram::{theta_diagram, DiagramScale};
+use fluidbed_tracking::jam::{jams, JamParams};
+use fluidbed_tracking::theta::{theta, theta_db, Sample, ThetaParams};
+use fluidbed_tracking::tracks::read_csv;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+#[derive(Debug, Args)]
+pub struct ThetaArgs {
+    /// tracks.csv (ARCHITECTURE.md §4), from `fluidbed track` or any trackpy-style table.
+    pub tracks: PathBuf,
+    /// Analysis directory to write: theta.csv, theta.png, vrms.csv, jams.csv, summary.toml.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Axial bin length (mm) [default: 2 D = 50.8 mm].
+    #[arg(long, default_value_t = 50.8)]
+    pub bin_mm: f64,
+    /// Keep only beads within this distance (mm) of the tube wall in the picture
+    /// (|transverse| ≥ D/2 − band) [default: all tracked beads — the camera sees the wall layer].
+    #[arg(long)]
+    pub wall_band_mm: Option<f64>,
+    /// Tube inner diameter D (mm), for the axes in D and the wall band.
+    #[arg(long, default_value_t = 25.4)]
+    pub tube_diameter_mm: f64,
+    /// A bin is jammed while its mean speed stays below this (m/s).
+    #[arg(long, default_value_t = 0.005)]
+    pub jam_speed_m_s: f64,
+    /// Shortest jam (s).
+    #[arg(long, default_value_t = 1.0)]
+    pub jam_min_s: f64,
+    /// Overwrite a non-empty --out directory.
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn run(a: &ThetaArgs) -> CliResult {
+    let positive = [
+        ("--bin-mm", a.bin_mm),
+        ("--tube-diameter-mm", a.tube_diameter_mm),
+        ("--jam-min-s", a.jam_min_s),
+    ];
+    for (name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(CliError::Input(format!(
+                "{name}: expected a positive number, got {v}"
+            )));
+        }
+    }
+    let rows = read_csv(&a.tracks).map_err(CliError::Input)?;
+    let half = 0.5 * a.tube_diameter_mm;
+    let samples: Vec<Sample> = rows
+        .iter()
+        .filter(|r| {
+            a.wall_band_mm
+                .is_none_or(|b| r.transverse_mm.abs() >= half - b)
+        })
+        .map(|r| Sample {
+            frame: r.frame as u64,
+            time_s: r.time_s,
+            axial_mm: r.axial_mm,
+            transverse_mm: r.transverse_mm,
+            u_m_s: r.u_m_s,
+            v_m_s: r.v_m_s,
+        })
+        .collect();
+    if samples.is_empty() {
+        return Err(CliError::Input(format!(
+            "{}: no tracked beads{}",
+            a.tracks.display(),
+            if a.wall_band_mm.is_some() {
+                " inside --wall-band-mm"
+            } else {
+                ""
+            }
+        )));
+    }
+    let tp = ThetaParams {
+        bin_mm: a.bin_mm,
+        ..ThetaParams::default()
+    };
+    let th = theta(&samples, &tp);
+    let jp = JamParams {
+        bin_mm: a.bin_mm,
+        speed_threshold_m_s: a.jam_speed_m_s,
+        min_duration_s: a.jam_min_s,
+        ..JamParams::default()
+    };
+    let jm = jams(&samples, &jp);
+    prepare_out_dir(&a.out, a.force)?;
+    let failed = |e: std::io::Error| CliError::Failed(format!("{}: {e}", a.out.display()));
+
+    let mut csv = String::from("frame,time_s,bin,axial_lo_mm,axial_hi_mm,n,theta_m2_s2\n");
+    for r in &th {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{}",
+            r.frame, r.time_s, r.bin, r.axial_lo_mm, r.axial_hi_mm, r.n, r.theta_m2_s2
+        );
+    }
+    write_atomic(&a.out.join("theta.csv"), csv.as_bytes()).map_err(failed)?;
+
+    // V_rms per bin over all its samples (Eq. 4 with the ensemble of the whole record).
+    let nbins = th.iter().map(|r| r.bin + 1).max().unwrap_or(0);
+    let mut sums = vec![(0.0, 0usize); nbins];
+    for s in &samples {
+        let b = (s.axial_mm / a.bin_mm).floor();
+        if b >= 0.0 && (b as usize) < nbins {
+            let e = &mut sums[b as usize];
+            e.0 += s.u_m_s * s.u_m_s + s.v_m_s * s.v_m_s;
+            e.1 += 1;
+        }
+    }
+    let mut vr = String::from("bin,axial_lo_mm,axial_hi_mm,vrms_m_s\n");
+    for (b, (sum, n)) in sums.iter().enumerate() {
+        if *n > 0 {
+            let lo = b as f64 * a.bin_mm;
+            let _ = writeln!(
+                vr,
+                "{b},{lo},{},{}",
+                lo + a.bin_mm,
+                (sum / *n as f64).sqrt()
+            );
+        }
+    }
+    write_atomic(&a.out.join("vrms.csv"), vr.as_bytes()).map_err(failed)?;
+
+    let mut jc = String::from("start_s,end_s,axial_lo_mm,axial_hi_mm\n");
+    for j in &jm {
+        let _ = writeln!(
+            jc,
+            "{},{},{},{}",
+            j.start_s, j.end_s, j.axial_lo_mm, j.axial_hi_mm
+        );
+    }
+    write_atomic(&a.out.join("jams.csv"), jc.as_bytes()).map_err(failed)?;
+
+    // Frame interval: the smallest positive step between frame times.
+    let mut times: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    let frame_dt = times
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::MAX, f64::min);
+    let frame_dt = if frame_dt.is_finite() && frame_dt < f64::MAX {
+        frame_dt
+    } else {
+        1.0
+    };
+    let mean_theta = th.iter().map(|r| r.theta_m2_s2).sum::<f64>() / th.len().max(1) as f64;
+    let mean_db = th.iter().map(|r| theta_db(r.theta_m2_s2)).sum::<f64>() / th.len().max(1) as f64;
+    let summary = format!(
+        "# fluidbed theta summary\ntracks = \"{}\"\nsamples = {}\nframes = {}\nbins = {nbins}\nbin_mm = {}\nmean_theta_m2_s2 = {mean_theta}\nmean_theta_db = {mean_db}\njams = {}\n",
+        a.tracks.display(),
+        samples.len(),
+        times.len(),
+        a.bin_mm,
+        jm.len()
+    );
+    write_atomic(&a.out.join("summary.toml"), summary.as_bytes()).map_err(failed)?;
+    if let Some(scale) = DiagramScale::covering(&th, a.tube_diameter_mm, frame_dt) {
+        let png = a.out.join("theta.png");
+        let tmp = a.out.join(".theta.png.part.png");
+        theta_diagram(
+            &tmp,
+            &th,
+            a.tube_diameter_mm,
+            frame_dt,
+            &scale,
+            "10 log θ of wall particles",
+        )
+        .map_err(CliError::Failed)?;
+        std::fs::rename(&tmp, &png).map_err(failed)?;
+    }
+    println!(
+        "{}: θ for {} frame-bins ({} bins of {} mm), mean 10 log θ = {mean_db:.1} dB, {} jams; theta.csv theta.png vrms.csv jams.csv summary.toml",
+        a.out.display(),
+        th.len(),
+        nbins,
+        a.bin_mm,
+        jm.len()
+    );
+    Ok(())
+}

@@ -1,0 +1,133 @@
+//! `fluidbed theta`: θ of a prescribed fluctuation field, and bad tables → exit 2.
+
+use std::fmt::Write;
+use std::process::Command;
+
+fn fluidbed() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fluidbed"))
+}
+
+#[test]
+fn theta_of_a_prescribed_field_and_its_files() {
+    // 3 bins of 2 D; in bin b four beads move at the bin's mean (0.05, 0) m/s plus ±a_b in u
+    // and ±a_b in v (zero sample mean): θ = ½(a² + a²) = a² exactly (tolerance 1e-9).
+    let tmp = tempfile::tempdir().unwrap();
+    let mut csv =
+        String::from("frame,time_s,particle,x,y,axial_mm,transverse_mm,u_m_s,v_m_s,mass\n");
+    let mut id = 0;
+    for f in 0..40 {
+        for b in 0..3 {
+            let a = 0.01 * (b + 1) as f64;
+            for (k, s) in [1.0, -1.0, 1.0, -1.0].iter().enumerate() {
+                let axial = (b as f64 + 0.2 + 0.2 * k as f64) * 50.8;
+                let _ = writeln!(
+                    csv,
+                    "{f},{},{id},0,0,{axial},{},{},{},1",
+                    f as f64 * 0.005,
+                    if k < 2 { 11.0 } else { -11.0 },
+                    0.05 + s * a,
+                    -s * a
+                );
+                id += 1;
+            }
+        }
+    }
+    let tracks = tmp.path().join("tracks.csv");
+    std::fs::write(&tracks, csv).unwrap();
+    let out = tmp.path().join("an");
+    let st = fluidbed()
+        .args([
+            "theta",
+            tracks.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    for f in [
+        "theta.csv",
+        "theta.png",
+        "vrms.csv",
+        "jams.csv",
+        "summary.toml",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let text = std::fs::read_to_string(out.join("theta.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("frame,time_s,bin,axial_lo_mm,axial_hi_mm,n,theta_m2_s2")
+    );
+    let mut rows = 0;
+    for l in lines {
+        let c: Vec<&str> = l.split(',').collect();
+        let b: usize = c[2].parse().unwrap();
+        let th: f64 = c[6].parse().unwrap();
+        let a = 0.01 * (b + 1) as f64;
+        assert!((th / (a * a) - 1.0).abs() < 1e-9, "{l}");
+        rows += 1;
+    }
+    assert_eq!(rows, 40 * 3);
+    // Wall band: beads at |transverse| = 11 mm are within 2 mm of the 12.7 mm wall.
+    let st = fluidbed()
+        .args([
+            "theta",
+            tracks.to_str().unwrap(),
+            "--out",
+            tmp.path().join("band").to_str().unwrap(),
+            "--wall-band-mm",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2), "band of 1 mm keeps nobody");
+}
+
+#[test]
+fn bad_tracks_exit_2_naming_line_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let head = "frame,time_s,particle,x,y,axial_mm,transverse_mm,u_m_s,v_m_s,mass\n";
+    let cases = [
+        (
+            "frame,time_s,particle\n0,0,0\n".to_string(),
+            "line 1: missing column `x`",
+        ),
+        (
+            format!("{head}0,0,0,1,2,3,4,fast,0,1\n"),
+            "line 2, column `u_m_s`",
+        ),
+        (
+            format!("{head}2,0,0,1,2,3,4,0,0,1\n1,0,0,1,2,3,4,0,0,1\n"),
+            "line 3, column `frame`",
+        ),
+    ];
+    for (i, (text, words)) in cases.iter().enumerate() {
+        let p = tmp.path().join(format!("bad{i}.csv"));
+        std::fs::write(&p, text).unwrap();
+        let out = fluidbed()
+            .args([
+                "theta",
+                p.to_str().unwrap(),
+                "--out",
+                tmp.path().join(format!("o{i}")).to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(words) && err.contains(&format!("bad{i}.csv")),
+            "{err}"
+        );
+        assert!(
+            !tmp.path().join(format!("o{i}")).exists(),
+            "nothing written"
+        );
+    }
+}
