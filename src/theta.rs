@@ -4,17 +4,22 @@
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
 use clap::Args;
+use fluidbed_sim::case_file::load_case;
 use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_tracking::diagram::{theta_diagram, DiagramScale};
 use fluidbed_tracking::jam::{jams, JamParams};
+use fluidbed_tracking::spheres::SpheresReader;
 use fluidbed_tracking::theta::{theta, theta_db, Sample, ThetaParams};
 use fluidbed_tracking::tracks::read_csv;
+use fluidbed_tracking::wall_layer::{wall_layer_samples, WallSide};
 use std::fmt::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct ThetaArgs {
-    /// tracks.csv (ARCHITECTURE.md §4), from `fluidbed track` or any trackpy-style table.
+    /// tracks.csv (ARCHITECTURE.md §4), from `fluidbed track` or any trackpy-style table — or
+    /// a simulation RUN directory: then its wall-layer spheres facing the camera (touching the
+    /// wall within 0.1 d, world y < 0) are analysed directly, without camera or tracker.
     pub tracks: PathBuf,
     /// Analysis directory to write: theta.csv, theta.png, vrms.csv, jams.csv, summary.toml.
     #[arg(long)]
@@ -40,6 +45,24 @@ pub struct ThetaArgs {
     pub force: bool,
 }
 
+/// Wall-layer samples of every output of a simulation run.
+fn run_samples(run: &Path) -> Result<Vec<Sample>, CliError> {
+    let case =
+        load_case(&run.join("case.toml"), &[]).map_err(|e| CliError::Input(e.to_string()))?;
+    let mut reader = SpheresReader::open(&run.join("spheres.csv"))
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let r_pipe = 0.5 * case.pipe.diameter_m;
+    let gap = 0.1 * case.particles.sphere_diameter_m;
+    let mut out = Vec::new();
+    while let Some(snap) = reader
+        .next_snapshot()
+        .map_err(|e| CliError::Input(e.to_string()))?
+    {
+        wall_layer_samples(&snap, r_pipe, gap, WallSide::Front, &mut out);
+    }
+    Ok(out)
+}
+
 pub fn run(a: &ThetaArgs) -> CliResult {
     let positive = [
         ("--bin-mm", a.bin_mm),
@@ -53,23 +76,27 @@ pub fn run(a: &ThetaArgs) -> CliResult {
             )));
         }
     }
-    let rows = read_csv(&a.tracks).map_err(CliError::Input)?;
-    let half = 0.5 * a.tube_diameter_mm;
-    let samples: Vec<Sample> = rows
-        .iter()
-        .filter(|r| {
-            a.wall_band_mm
-                .is_none_or(|b| r.transverse_mm.abs() >= half - b)
-        })
-        .map(|r| Sample {
-            frame: r.frame as u64,
-            time_s: r.time_s,
-            axial_mm: r.axial_mm,
-            transverse_mm: r.transverse_mm,
-            u_m_s: r.u_m_s,
-            v_m_s: r.v_m_s,
-        })
-        .collect();
+    let samples = if a.tracks.is_dir() {
+        run_samples(&a.tracks)?
+    } else {
+        let half = 0.5 * a.tube_diameter_mm;
+        read_csv(&a.tracks)
+            .map_err(CliError::Input)?
+            .iter()
+            .filter(|r| {
+                a.wall_band_mm
+                    .is_none_or(|b| r.transverse_mm.abs() >= half - b)
+            })
+            .map(|r| Sample {
+                frame: r.frame as u64,
+                time_s: r.time_s,
+                axial_mm: r.axial_mm,
+                transverse_mm: r.transverse_mm,
+                u_m_s: r.u_m_s,
+                v_m_s: r.v_m_s,
+            })
+            .collect()
+    };
     if samples.is_empty() {
         return Err(CliError::Input(format!(
             "{}: no tracked beads{}",

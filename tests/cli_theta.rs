@@ -131,3 +131,43 @@ fn bad_tracks_exit_2_naming_line_and_column() {
         );
     }
 }
+
+#[test]
+fn theta_straight_from_a_simulation_run() {
+    // A dry run of a few falling trios: the direct analysis reads RUN/spheres.csv and writes
+    // the same files; θ of wall spheres is finite and ≥ 0.
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("c.toml");
+    std::fs::write(&case, "[pipe]\nlength_m = 0.06\n[fluid]\nenabled = false\n[particles]\nshape = \"trio\"\ncount = 12\n[time]\nend_s = 0.08\noutput_interval_s = 0.005\n").unwrap();
+    let run = tmp.path().join("run");
+    let st = fluidbed()
+        .args([
+            "simulate",
+            case.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--quiet",
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = tmp.path().join("an");
+    let o = fluidbed()
+        .args([
+            "theta",
+            run.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--bin-mm",
+            "20",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("theta.csv")).unwrap();
+    assert!(text.lines().count() > 5, "{text}");
+    for l in text.lines().skip(1) {
+        let th: f64 = l.rsplit(',').next().unwrap().parse().unwrap();
+        assert!(th.is_finite() && th >= 0.0);
+    }
+}

@@ -16,3 +16,4 @@ pub mod tracker;
 pub mod tracks;
 pub mod truth;
 pub mod velocity;
+pub mod wall_layer;
