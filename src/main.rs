@@ -3,6 +3,7 @@
 
 mod bench;
 mod camera;
+mod compare;
 mod error;
 mod outdir;
 mod progress;
@@ -38,6 +39,8 @@ enum Command {
     Track(Box<track::TrackArgs>),
     /// Granular temperature of wall particles (Eq. 3), 10·log θ diagram, V_rms, jams.
     Theta(theta::ThetaArgs),
+    /// Two θ analyses side by side on identical axes and colour scale, with the difference.
+    Compare(compare::CompareArgs),
 }
 
 fn main() {
@@ -49,6 +52,7 @@ fn main() {
         Command::Render(a) => render::run(a),
         Command::Track(a) => track::run(a),
         Command::Theta(a) => theta::run(a),
+        Command::Compare(a) => compare::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -113,9 +113,66 @@ pub fn vrms(samples: &[Sample]) -> Option<f64> {
     Some((uu + vv).sqrt())
 }
 
-/// 10 log10 θ (dB re 1 m²/s²), the quantity of the paper's spatio-temporal diagrams.
+/// Reads a theta.csv written by `fluidbed theta`; errors name the file, line and column.
+pub fn read_theta_csv(path: &std::path::Path) -> Result<Vec<ThetaRow>, String> {
+    let file = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+    let mut lines = text.lines();
+    let head = "frame,time_s,bin,axial_lo_mm,axial_hi_mm,n,theta_m2_s2";
+    if lines.next().map(str::trim) != Some(head) {
+        return Err(format!("{file}: line 1: expected the header `{head}`"));
+    }
+    let names: Vec<&str> = head.split(',').collect();
+    lines
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            let c: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| -> Result<f64, String> {
+                let cell = c.get(k).copied().unwrap_or("").trim();
+                cell.parse::<f64>().map_err(|_| {
+                    format!(
+                        "{file}: line {}, column `{}`: expected a number, got `{cell}`",
+                        i + 2,
+                        names[k]
+                    )
+                })
+            };
+            Ok(ThetaRow {
+                frame: num(0)? as u64,
+                time_s: num(1)?,
+                bin: num(2)? as usize,
+                axial_lo_mm: num(3)?,
+                axial_hi_mm: num(4)?,
+                n: num(5)? as usize,
+                theta_m2_s2: num(6)?,
+            })
+        })
+        .collect()
+}
+
+/// Time-averaged 10 log θ per bin: (bin, axial_lo_mm, axial_hi_mm, mean dB).
+pub fn mean_db_profile(rows: &[ThetaRow]) -> Vec<(usize, f64, f64, f64)> {
+    let nb = rows.iter().map(|r| r.bin + 1).max().unwrap_or(0);
+    let mut acc = vec![(0.0, 0usize, 0.0, 0.0); nb];
+    for r in rows {
+        let a = &mut acc[r.bin];
+        a.0 += theta_db(r.theta_m2_s2);
+        a.1 += 1;
+        a.2 = r.axial_lo_mm;
+        a.3 = r.axial_hi_mm;
+    }
+    acc.iter()
+        .enumerate()
+        .filter(|(_, a)| a.1 > 0)
+        .map(|(b, a)| (b, a.2, a.3, a.0 / a.1 as f64))
+        .collect()
+}
+
+/// 10 log10 θ (dB re 1 m²/s²), the quantity of the paper's spatio-temporal diagrams; θ below
+/// 1e-12 m²/s² (beads at rest, e.g. the inserted state of a run) counts as −120 dB.
 pub fn theta_db(theta_m2_s2: f64) -> f64 {
-    10.0 * theta_m2_s2.max(1e-30).log10()
+    10.0 * theta_m2_s2.max(1e-12).log10()
 }
 
 #[cfg(test)]
