@@ -4,6 +4,7 @@
 mod bench;
 mod camera;
 mod compare;
+mod demo;
 mod error;
 mod outdir;
 mod progress;
@@ -41,11 +42,14 @@ enum Command {
     Theta(theta::ThetaArgs),
     /// Two θ analyses side by side on identical axes and colour scale, with the difference.
     Compare(compare::CompareArgs),
+    /// The main job on the embedded default case: simulate → render → track → θ (tracked and
+    /// direct from the simulation) → compare; prints what it made and where.
+    Demo(demo::DemoArgs),
 }
 
-fn main() {
-    let cli = Cli::parse();
-    let result = match &cli.command {
+/// Runs one subcommand.
+fn dispatch(command: &Command) -> error::CliResult {
+    match command {
         Command::Simulate(a) => simulate::run(a),
         Command::Camera(a) => camera::run(a),
         Command::Bench(a) => bench::run(a),
@@ -53,7 +57,21 @@ fn main() {
         Command::Track(a) => track::run(a),
         Command::Theta(a) => theta::run(a),
         Command::Compare(a) => compare::run(a),
-    };
+        Command::Demo(a) => demo::run(a),
+    }
+}
+
+/// Runs a subcommand given as command-line words (for pipelines such as `demo`).
+fn run_words(words: &[String]) -> error::CliResult {
+    let cli =
+        Cli::try_parse_from(std::iter::once("fluidbed".to_string()).chain(words.iter().cloned()))
+            .map_err(|e| error::CliError::Failed(format!("internal: {e}")))?;
+    dispatch(&cli.command)
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = dispatch(&cli.command);
     if let Err(e) = result {
         eprintln!("error: {e}");
         std::process::exit(e.exit_code());
