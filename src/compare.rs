@@ -5,7 +5,9 @@
 use crate::error::{CliError, CliResult};
 use clap::Args;
 use fluidbed_tracking::diagram::{draw, register_fonts, DiagramScale};
-use fluidbed_tracking::theta::{mean_db_profile, read_theta_csv, theta_db, ThetaRow};
+use fluidbed_tracking::theta::{
+    frame_interval, mean_db_profile, read_theta_csv, theta_db, ThetaRow,
+};
 use plotters::prelude::*;
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -39,15 +41,7 @@ fn load(dir: &std::path::Path) -> Result<Vec<ThetaRow>, CliError> {
 }
 
 fn frame_dt(rows: &[ThetaRow]) -> f64 {
-    let mut t: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
-    t.sort_by(f64::total_cmp);
-    t.dedup();
-    let dt = t.windows(2).map(|w| w[1] - w[0]).fold(f64::MAX, f64::min);
-    if dt.is_finite() && dt < f64::MAX {
-        dt
-    } else {
-        1.0
-    }
+    frame_interval(rows.iter().map(|r| r.time_s))
 }
 
 pub fn run(a: &CompareArgs) -> CliResult {

@@ -9,7 +9,7 @@ use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_tracking::diagram::{theta_diagram, DiagramScale};
 use fluidbed_tracking::jam::{jams, JamParams};
 use fluidbed_tracking::spheres::SpheresReader;
-use fluidbed_tracking::theta::{theta, theta_db, Sample, ThetaParams};
+use fluidbed_tracking::theta::{frame_interval, theta, theta_db, Sample, ThetaParams};
 use fluidbed_tracking::tracks::read_csv;
 use fluidbed_tracking::wall_layer::{wall_layer_samples, WallSide};
 use std::fmt::Write;
@@ -168,27 +168,19 @@ pub fn run(a: &ThetaArgs) -> CliResult {
     }
     write_atomic(&a.out.join("jams.csv"), jc.as_bytes()).map_err(failed)?;
 
-    // Frame interval: the smallest positive step between frame times.
-    let mut times: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
-    times.sort_by(f64::total_cmp);
-    times.dedup();
-    let frame_dt = times
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0.0)
-        .fold(f64::MAX, f64::min);
-    let frame_dt = if frame_dt.is_finite() && frame_dt < f64::MAX {
-        frame_dt
-    } else {
-        1.0
-    };
+    let frame_dt = frame_interval(samples.iter().map(|s| s.time_s));
+    let frames = samples
+        .iter()
+        .map(|s| s.frame)
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
     let mean_theta = th.iter().map(|r| r.theta_m2_s2).sum::<f64>() / th.len().max(1) as f64;
     let mean_db = th.iter().map(|r| theta_db(r.theta_m2_s2)).sum::<f64>() / th.len().max(1) as f64;
     let summary = format!(
         "# fluidbed theta summary\ntracks = \"{}\"\nsamples = {}\nframes = {}\nbins = {nbins}\nbin_mm = {}\nmean_theta_m2_s2 = {mean_theta}\nmean_theta_db = {mean_db}\njams = {}\n",
         a.tracks.display(),
         samples.len(),
-        times.len(),
+        frames,
         a.bin_mm,
         jm.len()
     );

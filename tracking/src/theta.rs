@@ -102,6 +102,19 @@ pub fn theta(samples: &[Sample], p: &ThetaParams) -> Vec<ThetaRow> {
     out
 }
 
+/// Frame interval of a record (s): the smallest positive step between its distinct times
+/// (1 s when there is a single time).
+pub fn frame_interval(times: impl IntoIterator<Item = f64>) -> f64 {
+    let mut t: Vec<f64> = times.into_iter().collect();
+    t.sort_by(f64::total_cmp);
+    t.dedup();
+    t.windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .reduce(f64::min)
+        .unwrap_or(1.0)
+}
+
 /// Eq. 4: V_rms = √(⟨U_p²⟩ + ⟨V_p²⟩) over the given samples (one frame's ensemble).
 pub fn vrms(samples: &[Sample]) -> Option<f64> {
     if samples.is_empty() {
