@@ -225,7 +225,7 @@ impl DemState {
             self.rebuild_neighbors();
         }
         self.compute_forces();
-        self.kick(0.5 * dt);
+        self.finish_step(0.5 * dt);
         self.steps += 1;
         // Step count × dt: no round-off drift over millions of steps. When 1/dt is an
         // integer (1e-6 s → 1e6), divide by it so output times print as 0.2, not 0.19999….
@@ -245,7 +245,7 @@ impl DemState {
         self.kick_drift(0.0);
         self.rebuild_neighbors();
         self.compute_forces();
-        self.kick(0.0);
+        self.finish_step(0.0);
     }
 
     fn rebuild_neighbors(&mut self) {
@@ -347,20 +347,86 @@ impl DemState {
         }
     }
 
-    /// Second half kick; ω at the full step.
-    fn kick(&mut self, h: f64) {
+    /// Sums the force-loop buffers per sphere (fixed order: deterministic for a given thread
+    /// count), totals per body with gravity and the external force, then the second half
+    /// kick by `h` and ω at the full step — in parallel over body ranges.
+    fn finish_step(&mut self, h: f64) {
+        let threads = self.params.threads.max(1);
+        let nb = self.bodies.pos.len();
+        let ns = self.spheres.pos.len();
+        let body_bounds: Vec<usize> = (0..=threads).map(|t| nb * t / threads).collect();
+        let sphere_bounds: Vec<usize> = body_bounds
+            .iter()
+            .map(|&b| self.bodies.first_sphere.get(b).map_or(ns, |&f| f as usize))
+            .collect();
         let b = &mut self.bodies;
-        for i in 0..b.pos.len() {
-            let tpl = &self.templates[b.template[i] as usize];
-            let l = b.ang_mom[i] + b.torque[i] * h;
-            b.vel[i] += b.force[i] * (h * tpl.inv_mass);
-            b.ang_mom[i] = l;
-            b.omega[i] = if tpl.symmetry == rotation::Symmetry::Spherical {
-                l * tpl.inv_inertia.x
-            } else {
-                let rot = b.quat[i].to_rotation_matrix().into_inner();
-                rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+        let s = &mut self.spheres;
+        let mut force = split_mut(&mut b.force, &body_bounds).into_iter();
+        let mut torque = split_mut(&mut b.torque, &body_bounds).into_iter();
+        let mut vel = split_mut(&mut b.vel, &body_bounds).into_iter();
+        let mut ang = split_mut(&mut b.ang_mom, &body_bounds).into_iter();
+        let mut omega = split_mut(&mut b.omega, &body_bounds).into_iter();
+        let mut sforce = split_mut(&mut s.force, &sphere_bounds).into_iter();
+        let mut storque = split_mut(&mut s.torque, &sphere_bounds).into_iter();
+        let mut chunks = Vec::with_capacity(threads);
+        for t in 0..threads {
+            let (b0, b1) = (body_bounds[t], body_bounds[t + 1]);
+            let (s0, s1) = (sphere_bounds[t], sphere_bounds[t + 1]);
+            let (
+                Some(force),
+                Some(torque),
+                Some(vel),
+                Some(ang),
+                Some(omega),
+                Some(sforce),
+                Some(storque),
+            ) = (
+                force.next(),
+                torque.next(),
+                vel.next(),
+                ang.next(),
+                omega.next(),
+                sforce.next(),
+                storque.next(),
+            )
+            else {
+                break;
             };
+            chunks.push(FinishChunk {
+                template: &b.template[b0..b1],
+                quat: &b.quat[b0..b1],
+                first: &b.first_sphere[b0..b1],
+                s_first: s0,
+                s_end: s1,
+                ext: &s.ext_force[s0..s1],
+                arm: &s.arm[s0..s1],
+                sforce,
+                storque,
+                force,
+                torque,
+                vel,
+                ang,
+                omega,
+            });
+        }
+        let (templates, scratch, g) = (&self.templates, &self.scratch, self.params.gravity);
+        if threads == 1 {
+            for c in &mut chunks {
+                c.run(templates, scratch, g, h);
+            }
+        } else {
+            let team = self
+                .team
+                .get_or_insert_with(|| Arc::new(SpinTeam::new(threads)))
+                .clone();
+            let chunks: Vec<Mutex<FinishChunk>> = chunks.into_iter().map(Mutex::new).collect();
+            team.run(&|w| {
+                if let Some(c) = chunks.get(w) {
+                    c.lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .run(templates, scratch, g, h);
+                }
+            });
         }
     }
 
@@ -436,33 +502,6 @@ impl DemState {
                     ctx.run(*lo, *hi, sh, wsh, buf);
                 }
             });
-        }
-        // Reduce worker buffers in a fixed order (deterministic for a given thread count).
-        let s = &mut self.spheres;
-        for k in 0..n {
-            let mut f = Vector3::zeros();
-            let mut tq = Vector3::zeros();
-            for buf in &self.scratch {
-                f += buf.acc[k].0;
-                tq += buf.acc[k].1;
-            }
-            s.force[k] = f;
-            s.torque[k] = tq;
-        }
-        let g = self.params.gravity;
-        let b = &mut self.bodies;
-        for bi in 0..b.pos.len() {
-            let m = self.templates[b.template[bi] as usize].mass_kg;
-            let end = b.first_sphere.get(bi + 1).map_or(n, |&e| e as usize);
-            let mut f = g * m;
-            let mut tq = Vector3::zeros();
-            for k in b.first_sphere[bi] as usize..end {
-                let fk = s.force[k] + s.ext_force[k];
-                f += fk;
-                tq += s.arm[k].cross(&fk) + s.torque[k];
-            }
-            b.force[bi] = f;
-            b.torque[bi] = tq;
         }
     }
 
@@ -547,6 +586,69 @@ impl BodyChunk<'_> {
                 self.spos[k] = x + arm;
                 self.svel[k] = v + w.cross(&arm);
             }
+        }
+    }
+}
+
+/// What one thread reduces and kicks at the end of a step.
+struct FinishChunk<'a> {
+    template: &'a [u16],
+    quat: &'a [UnitQuaternion<f64>],
+    first: &'a [u32],
+    s_first: usize,
+    s_end: usize,
+    ext: &'a [Vector3<f64>],
+    arm: &'a [Vector3<f64>],
+    sforce: &'a mut [Vector3<f64>],
+    storque: &'a mut [Vector3<f64>],
+    force: &'a mut [Vector3<f64>],
+    torque: &'a mut [Vector3<f64>],
+    vel: &'a mut [Vector3<f64>],
+    ang: &'a mut [Vector3<f64>],
+    omega: &'a mut [Vector3<f64>],
+}
+
+impl FinishChunk<'_> {
+    fn run(
+        &mut self,
+        templates: &[ClumpTemplate],
+        scratch: &[ForceScratch],
+        g: Vector3<f64>,
+        h: f64,
+    ) {
+        for k in 0..self.sforce.len() {
+            let kg = self.s_first + k;
+            let mut f = Vector3::zeros();
+            let mut tq = Vector3::zeros();
+            for buf in scratch {
+                f += buf.acc[kg].0;
+                tq += buf.acc[kg].1;
+            }
+            self.sforce[k] = f;
+            self.storque[k] = tq;
+        }
+        for i in 0..self.force.len() {
+            let tpl = &templates[self.template[i] as usize];
+            let k0 = self.first[i] as usize - self.s_first;
+            let k1 = self.first.get(i + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
+            let mut f = g * tpl.mass_kg;
+            let mut tq = Vector3::zeros();
+            for k in k0..k1 {
+                let fk = self.sforce[k] + self.ext[k];
+                f += fk;
+                tq += self.arm[k].cross(&fk) + self.storque[k];
+            }
+            self.force[i] = f;
+            self.torque[i] = tq;
+            let l = self.ang[i] + tq * h;
+            self.vel[i] += f * (h * tpl.inv_mass);
+            self.ang[i] = l;
+            self.omega[i] = if tpl.symmetry == rotation::Symmetry::Spherical {
+                l * tpl.inv_inertia.x
+            } else {
+                let rot = self.quat[i].to_rotation_matrix().into_inner();
+                rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+            };
         }
     }
 }
