@@ -266,13 +266,8 @@ impl DemState {
     /// each takes a contiguous range of bodies and their spheres.
     fn kick_drift(&mut self, dt: f64) {
         let threads = self.params.threads.max(1);
-        let nb = self.bodies.pos.len();
-        let ns = self.spheres.pos.len();
-        let body_bounds: Vec<usize> = (0..=threads).map(|t| nb * t / threads).collect();
-        let sphere_bounds: Vec<usize> = body_bounds
-            .iter()
-            .map(|&b| self.bodies.first_sphere.get(b).map_or(ns, |&f| f as usize))
-            .collect();
+        let (body_bounds, sphere_bounds) =
+            body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
         let b = &mut self.bodies;
         let s = &mut self.spheres;
         let mut vel = split_mut(&mut b.vel, &body_bounds).into_iter();
@@ -327,24 +322,9 @@ impl DemState {
             });
         }
         let templates = &self.templates;
-        if threads == 1 {
-            for c in &mut chunks {
-                c.kick_drift(templates, dt);
-            }
-        } else {
-            let team = self
-                .team
-                .get_or_insert_with(|| Arc::new(SpinTeam::new(threads)))
-                .clone();
-            let chunks: Vec<Mutex<BodyChunk>> = chunks.into_iter().map(Mutex::new).collect();
-            team.run(&|w| {
-                if let Some(c) = chunks.get(w) {
-                    c.lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .kick_drift(templates, dt);
-                }
-            });
-        }
+        run_chunks(&mut self.team, threads, chunks, |c| {
+            c.kick_drift(templates, dt)
+        });
     }
 
     /// Sums the force-loop buffers per sphere (fixed order: deterministic for a given thread
@@ -352,13 +332,8 @@ impl DemState {
     /// kick by `h` and ω at the full step — in parallel over body ranges.
     fn finish_step(&mut self, h: f64) {
         let threads = self.params.threads.max(1);
-        let nb = self.bodies.pos.len();
-        let ns = self.spheres.pos.len();
-        let body_bounds: Vec<usize> = (0..=threads).map(|t| nb * t / threads).collect();
-        let sphere_bounds: Vec<usize> = body_bounds
-            .iter()
-            .map(|&b| self.bodies.first_sphere.get(b).map_or(ns, |&f| f as usize))
-            .collect();
+        let (body_bounds, sphere_bounds) =
+            body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
         let b = &mut self.bodies;
         let s = &mut self.spheres;
         let mut force = split_mut(&mut b.force, &body_bounds).into_iter();
@@ -410,24 +385,9 @@ impl DemState {
             });
         }
         let (templates, scratch, g) = (&self.templates, &self.scratch, self.params.gravity);
-        if threads == 1 {
-            for c in &mut chunks {
-                c.run(templates, scratch, g, h);
-            }
-        } else {
-            let team = self
-                .team
-                .get_or_insert_with(|| Arc::new(SpinTeam::new(threads)))
-                .clone();
-            let chunks: Vec<Mutex<FinishChunk>> = chunks.into_iter().map(Mutex::new).collect();
-            team.run(&|w| {
-                if let Some(c) = chunks.get(w) {
-                    c.lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .run(templates, scratch, g, h);
-                }
-            });
-        }
+        run_chunks(&mut self.team, threads, chunks, |c| {
+            c.run(templates, scratch, g, h)
+        });
     }
 
     /// Contact forces on every sphere, then the totals per body (with gravity and the
@@ -485,24 +445,9 @@ impl DemState {
             wall_rest = wrest;
             jobs.push((lo, hi, mine, wmine, buf));
         }
-        if threads == 1 {
-            for (lo, hi, sh, wsh, buf) in jobs {
-                ctx.run(lo, hi, sh, wsh, buf);
-            }
-        } else {
-            let team = self
-                .team
-                .get_or_insert_with(|| Arc::new(SpinTeam::new(threads)))
-                .clone();
-            let jobs: Vec<Mutex<ForceJob>> = jobs.into_iter().map(Mutex::new).collect();
-            team.run(&|w| {
-                if let Some(job) = jobs.get(w) {
-                    let mut job = job.lock().unwrap_or_else(|e| e.into_inner());
-                    let (lo, hi, sh, wsh, buf) = &mut *job;
-                    ctx.run(*lo, *hi, sh, wsh, buf);
-                }
-            });
-        }
+        run_chunks(&mut self.team, threads, jobs, |(lo, hi, sh, wsh, buf)| {
+            ctx.run(*lo, *hi, sh, wsh, buf)
+        });
     }
 
     /// Total kinetic energy, translational + rotational (J).
@@ -653,6 +598,40 @@ impl FinishChunk<'_> {
     }
 }
 
+/// Contiguous body ranges, one per thread, and the sphere ranges they own.
+fn body_ranges(first_sphere: &[u32], n_spheres: usize, threads: usize) -> (Vec<usize>, Vec<usize>) {
+    let nb = first_sphere.len();
+    let bodies: Vec<usize> = (0..=threads).map(|t| nb * t / threads).collect();
+    let spheres = bodies
+        .iter()
+        .map(|&b| first_sphere.get(b).map_or(n_spheres, |&f| f as usize))
+        .collect();
+    (bodies, spheres)
+}
+
+/// Runs `f` on every chunk: in order on this thread when `threads == 1`, else chunk w on
+/// worker w of the (lazily started) spin team.
+fn run_chunks<C: Send>(
+    team: &mut Option<Arc<SpinTeam>>,
+    threads: usize,
+    mut chunks: Vec<C>,
+    f: impl Fn(&mut C) + Sync,
+) {
+    if threads == 1 {
+        chunks.iter_mut().for_each(f);
+        return;
+    }
+    let team = team
+        .get_or_insert_with(|| Arc::new(SpinTeam::new(threads)))
+        .clone();
+    let chunks: Vec<Mutex<C>> = chunks.into_iter().map(Mutex::new).collect();
+    team.run(&|w| {
+        if let Some(c) = chunks.get(w) {
+            f(&mut c.lock().unwrap_or_else(|e| e.into_inner()));
+        }
+    });
+}
+
 /// Splits `v` at `bounds` (`bounds[0] = 0`, last = len) into disjoint mutable ranges.
 fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
     let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
@@ -663,14 +642,6 @@ fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
     }
     out
 }
-
-type ForceJob<'a> = (
-    usize,
-    usize,
-    &'a mut [Vector3<f64>],
-    &'a mut [[Vector3<f64>; WALLS]],
-    &'a mut ForceScratch,
-);
 
 /// Per-thread buffers of the force loop, reused every step.
 #[derive(Debug, Clone, Default)]
