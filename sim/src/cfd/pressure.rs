@@ -1,7 +1,14 @@
 //! The pressure equation ∇·(D ∇p) = s on the fluid cells (D > 0 per face: ε r_AU or ε² r_AU in
 //! the volume-averaged PISO, 1 for a plain Poisson problem), with zero flux through the wall
 //! and the inlet and a fixed pressure at the outlet. Solved matrix-free by conjugate gradients
-//! with a Jacobi preconditioner, warm-started from the previous solution.
+//! with a two-level preconditioner (Jacobi plus an exact solve of the layer-averaged problem),
+//! warm-started from the previous solution.
+//!
+//! The pipe is long and thin (about 200 cells along, 9–13 across), so plain Jacobi-CG spends
+//! hundreds of iterations on the smooth axial modes. The coarse space of one unknown per axial
+//! layer captures exactly those modes; its Galerkin operator R A Rᵀ is tridiagonal and solved
+//! by the Thomas algorithm, and the additive combination D⁻¹ + Rᵀ A_c⁻¹ R stays symmetric
+//! positive definite, as CG needs.
 
 use super::grid::PipeGrid;
 
@@ -18,6 +25,42 @@ pub struct PressureOperator {
     /// 2 D / dx² of the outlet face for top-layer cells, 0 elsewhere.
     outlet: Vec<f64>,
     diag: Vec<f64>,
+    coarse: LayerCoarse,
+}
+
+/// Galerkin coarse operator on axial layers: A_c = R A Rᵀ with R summing a layer.
+#[derive(Debug, Clone)]
+struct LayerCoarse {
+    per_layer: usize,
+    /// A_c[k][k].
+    diag: Vec<f64>,
+    /// A_c[k][k+1] = A_c[k+1][k].
+    upper: Vec<f64>,
+}
+
+impl LayerCoarse {
+    /// x = A_c⁻¹ b by the Thomas algorithm (A_c is tridiagonal, SPD with the outlet term).
+    fn solve(&self, b: &mut [f64], scratch: &mut [f64]) {
+        let nz = self.diag.len();
+        if nz == 0 {
+            return;
+        }
+        // Forward sweep: scratch holds the modified super-diagonal.
+        let mut denom = self.diag[0];
+        scratch[0] = if nz > 1 { self.upper[0] / denom } else { 0.0 };
+        b[0] /= denom;
+        for k in 1..nz {
+            let lower = self.upper[k - 1];
+            denom = self.diag[k] - lower * scratch[k - 1];
+            if k + 1 < nz {
+                scratch[k] = self.upper[k] / denom;
+            }
+            b[k] = (b[k] - lower * b[k - 1]) / denom;
+        }
+        for k in (0..nz - 1).rev() {
+            b[k] -= scratch[k] * b[k + 1];
+        }
+    }
 }
 
 /// Outcome of a solve.
@@ -38,6 +81,11 @@ impl PressureOperator {
         let mut coef = vec![[0.0; 3]; n];
         let mut outlet = vec![0.0; n];
         let mut diag = vec![0.0; n];
+        let mut coarse = LayerCoarse {
+            per_layer: grid.per_layer,
+            diag: vec![0.0; grid.nz],
+            upper: vec![0.0; grid.nz.saturating_sub(1)],
+        };
         for c in 0..n {
             let [i, j, k] = grid.cells[c].map(i64::from);
             let nbs = [(i + 1, j, k), (i, j + 1, k), (i, j, k + 1)];
@@ -48,12 +96,20 @@ impl PressureOperator {
                     coef[c][axis] = d;
                     diag[c] += d;
                     diag[nb] += d;
+                    if axis == 2 {
+                        // Faces inside a layer cancel in R A Rᵀ; axial ones couple k, k+1.
+                        let k = k as usize;
+                        coarse.diag[k] += d;
+                        coarse.diag[k + 1] += d;
+                        coarse.upper[k] -= d;
+                    }
                 }
             }
             if k as usize == grid.nz - 1 {
                 // Outlet: p fixed on the top face, half a cell above the centre.
                 outlet[c] = 2.0 * d_face(c, 2) * inv_dx2;
                 diag[c] += outlet[c];
+                coarse.diag[k as usize] += outlet[c];
             }
         }
         PressureOperator {
@@ -61,6 +117,7 @@ impl PressureOperator {
             coef,
             outlet,
             diag,
+            coarse,
         }
     }
 
@@ -100,7 +157,26 @@ impl PressureOperator {
             .collect()
     }
 
-    /// Solves A p = b by Jacobi-preconditioned CG from the initial guess in `p` (warm start)
+    /// z = (D⁻¹ + Rᵀ A_c⁻¹ R) r.
+    fn precondition(&self, r: &[f64], z: &mut [f64], layer: &mut [f64], scratch: &mut [f64]) {
+        let m = self.coarse.per_layer;
+        for (k, lk) in layer.iter_mut().enumerate() {
+            *lk = r[k * m..(k + 1) * m].iter().sum();
+        }
+        self.coarse.solve(layer, scratch);
+        for (k, lk) in layer.iter().enumerate() {
+            let range = k * m..(k + 1) * m;
+            for ((zi, ri), di) in z[range.clone()]
+                .iter_mut()
+                .zip(&r[range.clone()])
+                .zip(&self.diag[range])
+            {
+                *zi = ri / di + lk;
+            }
+        }
+    }
+
+    /// Solves A p = b by two-level preconditioned CG from the initial guess in `p` (warm start)
     /// to ‖r‖ ≤ `tol` ‖b‖.
     pub fn solve(&self, b: &[f64], p: &mut [f64], tol: f64, max_iter: usize) -> SolveStats {
         let n = b.len();
@@ -117,7 +193,11 @@ impl PressureOperator {
         for (ri, bi) in r.iter_mut().zip(b) {
             *ri = bi - *ri;
         }
-        let mut z: Vec<f64> = r.iter().zip(&self.diag).map(|(ri, d)| ri / d).collect();
+        let nz = self.coarse.diag.len();
+        let mut layer = vec![0.0; nz];
+        let mut scratch = vec![0.0; nz];
+        let mut z = vec![0.0; n];
+        self.precondition(&r, &mut z, &mut layer, &mut scratch);
         let mut dir = z.clone();
         let mut q = vec![0.0; n];
         let mut rz = dot(&r, &z);
@@ -130,9 +210,7 @@ impl PressureOperator {
                 p[i] += alpha * dir[i];
                 r[i] -= alpha * q[i];
             }
-            for i in 0..n {
-                z[i] = r[i] / self.diag[i];
-            }
+            self.precondition(&r, &mut z, &mut layer, &mut scratch);
             let rz_new = dot(&r, &z);
             let beta = rz_new / rz;
             rz = rz_new;
@@ -246,5 +324,33 @@ mod tests {
                 assert!((a[i][j] - a[j][i]).abs() < 1e-9 * a[i][i].abs());
             }
         }
+    }
+
+    #[test]
+    fn the_layer_coarse_space_keeps_iterations_low_on_the_paper_pipe() {
+        // The paper's 0.55 m pipe at 9 cells across (196 layers) with a random right-hand side:
+        // Jacobi-CG alone took about 370 iterations per solve in a duo150 run at this grid; the two-level
+        // preconditioner must need under 120, and the answer must satisfy A p = b.
+        let grid = PipeGrid::new(0.0254, 0.55, 9);
+        let dcoef = |c: usize, axis: usize| 0.3 + 0.7 * (((c * 31 + axis * 17) % 11) as f64 / 10.0);
+        let op = PressureOperator::new(&grid, dcoef);
+        let n = grid.len();
+        let b: Vec<f64> = (0..n)
+            .map(|i| (((i * 7919) % 101) as f64) / 50.0 - 1.0)
+            .collect();
+        let mut p = vec![0.0; n];
+        let st = op.solve(&b, &mut p, 1e-6, 5000);
+        assert!(st.relative_residual <= 1e-6, "{st:?}");
+        assert!(st.iterations < 120, "{st:?}");
+        let mut ap = vec![0.0; n];
+        op.apply(&p, &mut ap);
+        let res: f64 = ap
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let bn: f64 = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(res <= 1.01e-6 * bn, "true residual {}", res / bn);
     }
 }
