@@ -1,8 +1,10 @@
 //! Figures (PNG, plotters' bitmap backend with an embedded DejaVu Sans): the paper's
 //! spatio-temporal diagram of 10·log θ — time in s across, axial position in tube diameters
-//! from the inlet up, colour bar in dB.
+//! from the inlet up, colour bar in dB — and the same diagram of the solids fraction φ with
+//! the bed height over it (bed waves, `waves.rs`).
 
-use crate::theta::{theta_db, ThetaRow};
+use crate::phi_field::PhiField;
+use crate::theta::{frame_interval, theta_db, ThetaRow};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
@@ -131,27 +133,42 @@ where
             )
         }))
         .map_err(e)?;
-    // Colour bar.
-    let mut cb = ChartBuilder::on(&bar)
+    colour_bar(&bar, s.db_lo, s.db_hi, "10 log θ (dB)")
+}
+
+/// Draws a vertical colour bar of [`ramp`] from `lo` to `hi` labelled `label` into `area` (the
+/// right-hand strip of a diagram).
+pub fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    lo: f64,
+    hi: f64,
+    label: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let mut cb = ChartBuilder::on(area)
         .margin_top(40)
         .margin_bottom(50)
         .margin_right(45)
         .y_label_area_size(0)
         .right_y_label_area_size(40)
-        .build_cartesian_2d(0.0..1.0, s.db_lo..s.db_hi)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(e)?;
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_desc("10 log θ (dB)")
+        .y_desc(label)
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(e)?;
     let n = 100;
+    let span = hi - lo;
     cb.draw_series((0..n).map(|i| {
         let (a, b) = (
-            s.db_lo + span * i as f64 / n as f64,
-            s.db_lo + span * (i + 1) as f64 / n as f64,
+            lo + span * i as f64 / n as f64,
+            lo + span * (i + 1) as f64 / n as f64,
         );
         Rectangle::new(
             [(0.0, a), (1.0, b)],
@@ -160,6 +177,102 @@ where
     }))
     .map_err(e)?;
     Ok(())
+}
+
+/// Draws the spatio-temporal diagram of the solids fraction φ(z, t) to `path` (PNG): time in s
+/// across, axial position in tube diameters `pipe_diameter_m` up, colour = φ (0 to its 99.5th
+/// percentile, at least 0.1), colour bar, and the bed height `height_m` (one per frame) as a
+/// red line.
+pub fn phi_diagram(
+    path: &Path,
+    field: &PhiField,
+    height_m: &[f64],
+    pipe_diameter_m: f64,
+    title: &str,
+) -> Result<(), String> {
+    register_fonts();
+    let root = BitMapBackend::new(path, (1000, 420)).into_drawing_area();
+    draw_phi(&root, field, height_m, pipe_diameter_m, title)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    root.present()
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn draw_phi<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    field: &PhiField,
+    height_m: &[f64],
+    d_m: f64,
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    area.fill(&WHITE).map_err(e)?;
+    let (main, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
+    let t = &field.times_s;
+    let dt = frame_interval(t.iter().copied());
+    let (t0, t1) = match (t.first(), t.last()) {
+        (Some(a), Some(b)) => (*a, *b + dt),
+        _ => (0.0, 1.0),
+    };
+    let z_top = field.z_m.last().map_or(1.0, |z| z + 0.5 * field.bin_m);
+    let h_max = height_m.iter().cloned().fold(0.0, f64::max);
+    let y1 = if h_max > 0.0 {
+        (1.25 * h_max + d_m).min(z_top)
+    } else {
+        z_top
+    } / d_m;
+    let y0 = field.origin_m() / d_m;
+    let mut sorted = field.phi.clone();
+    sorted.sort_by(f64::total_cmp);
+    let hi = sorted
+        .get(((sorted.len().max(1) - 1) as f64 * 0.995).round() as usize)
+        .copied()
+        .unwrap_or(0.0)
+        .max(0.1);
+    let mut chart = ChartBuilder::on(&main)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(t0..t1.max(t0 + 1e-9), y0..y1.max(y0 + 1e-9))
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("time (s)")
+        .y_desc("axial position (D from the inlet)")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+    let half = 0.5 * field.bin_m;
+    let bins = field
+        .z_m
+        .iter()
+        .enumerate()
+        .filter(|(_, z)| (*z - half) / d_m < y1);
+    for (k, &tk) in t.iter().enumerate() {
+        let row = field.row(k);
+        chart
+            .draw_series(bins.clone().map(|(i, z)| {
+                Rectangle::new(
+                    [(tk, (z - half) / d_m), (tk + dt, (z + half) / d_m)],
+                    ramp(row[i] / hi).filled(),
+                )
+            }))
+            .map_err(e)?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            t.iter()
+                .zip(height_m)
+                .map(|(tk, h)| (tk + 0.5 * dt, h / d_m)),
+            RED.stroke_width(2),
+        ))
+        .map_err(e)?;
+    colour_bar(&bar, 0.0, hi, "solids fraction φ")
 }
 
 #[cfg(test)]
@@ -188,5 +301,25 @@ mod tests {
         let img = image::open(&p).unwrap();
         assert_eq!((img.width(), img.height()), (1000, 420));
         assert!((s.z1_d - 10.0).abs() < 1e-9 && (s.db_hi - s.db_lo) > 0.0);
+    }
+
+    #[test]
+    fn phi_diagram_writes_a_png() {
+        let mut f = PhiField::new(0.2, 0.0048);
+        let mut h = vec![];
+        for k in 0..60 {
+            let row: Vec<f64> = f
+                .z_m
+                .iter()
+                .map(|z| if *z < 0.1 { 0.5 } else { 0.0 })
+                .collect();
+            f.push_row(k as f64 * 0.01, &row);
+            h.push(0.1);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("phi.png");
+        phi_diagram(&p, &f, &h, 0.0254, "φ").unwrap();
+        let img = image::open(&p).unwrap();
+        assert_eq!((img.width(), img.height()), (1000, 420));
     }
 }

@@ -1,5 +1,5 @@
 //! fluidbed-tracking: frames and video I/O, the camera model, the renderer, bead detection,
-//! linking, velocities and the θ / bed analysis (ARCHITECTURE.md §1, §6).
+//! linking, velocities and the θ / bed-wave analysis (ARCHITECTURE.md §1, §6).
 
 pub mod camera;
 pub mod detect;
@@ -8,6 +8,7 @@ pub mod frames;
 pub mod jam;
 pub mod link;
 pub mod movie_writer;
+pub mod phi_field;
 pub mod preview;
 pub mod render;
 pub mod spheres;
@@ -17,3 +18,4 @@ pub mod tracks;
 pub mod truth;
 pub mod velocity;
 pub mod wall_layer;
+pub mod waves;

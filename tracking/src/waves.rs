@@ -1,0 +1,554 @@
+//! Bed waves from the solids-fraction field φ(z, t) (`phi_field.rs`): the quantities of the
+//! paper's Table 3 — average bed height H, average upward and downward celerities of the bed's
+//! top c_up and c_down, average plug length λ — and the frequency of the top's oscillation
+//! (≈ 1.5 Hz in the paper, Section III.A). Simulation and image analysis feed the same field.
+//!
+//! - H(t): [`crate::phi_field::bed_height_m`] per frame (the simulator's definition, so bed.csv agrees).
+//! - c_up, c_down: H(t) is lightly smoothed ([`smooth_series`]), cut into rising and falling
+//!   legs between turning points found with a hysteresis of `min_swing_m` ([`top_celerities`]);
+//!   c_up = Σ rise / Σ rising time over the rising legs, c_down likewise (negative, as Table 3).
+//!   Why: the mean of the frame-to-frame derivative counts every jitter of one frame as a rise
+//!   and a fall, so it grows with frame noise; the height gained over a whole leg does not, and
+//!   for H = H0 + A sin 2πft it is exactly 2A per half period, c = ±4Af.
+//! - Plugs: dense runs of φ inside the bed (bins below H(t)) bounded by dilute gaps
+//!   ([`detect_plugs`]); edges where φ crosses the threshold, interpolated between bin centres.
+//!   λ = mean plug length over all detections.
+//! - Top frequency: peak of the periodogram of the detrended, Hann-windowed H(t)
+//!   ([`top_frequency_hz`]), a direct DFT on a fine frequency grid with parabolic refinement.
+
+use crate::phi_field::PhiField;
+use std::f64::consts::PI;
+
+/// Parameters of the bed-wave analysis. `Default` is for the paper's beds (d = 4.8 mm spheres,
+/// top oscillating at ≈ 1.5 Hz, plugs of order D = 25.4 mm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WaveParams {
+    /// Sphere diameter d (m) [4.8e-3, the paper's]: the bed height's smoothing window and the
+    /// lower bound of its bulk region (`bed_height_m`).
+    pub sphere_diameter_m: f64,
+    /// Width of the centred moving average applied to H(t) before the celerities (s) [0.05:
+    /// removes one-frame jitter; attenuates a 1.5 Hz oscillation by only 1 %].
+    pub smooth_s: f64,
+    /// Hysteresis of the turning points of H(t) (m) [2.4e-3 = d/2: a change of the top by less
+    /// than half a sphere is one element arriving or leaving, not a wave].
+    pub min_swing_m: f64,
+    /// Lowest frequency searched for the top's oscillation (Hz) [0.2: below it is the slow
+    /// drift of a record of tens of seconds, not the plug passage at ≈ 1.5 Hz].
+    pub min_frequency_hz: f64,
+    /// Highest frequency searched (Hz) [10, or the Nyquist frequency if lower].
+    pub max_frequency_hz: f64,
+    /// φ above which a bin is dense (part of a plug) [None: the midpoint between the 10th and
+    /// 90th percentiles of φ inside the bed over the record, so the edge of a plug is where φ
+    /// is halfway between gap and plug whatever the calibration of φ (images, simulation)].
+    pub plug_phi: Option<f64>,
+    /// Smallest 90th − 10th percentile spread of φ inside the bed for plugs to be sought when
+    /// `plug_phi` is None (–) [0.1: below it the bed is uniform, no dense/dilute alternation].
+    pub min_contrast: f64,
+    /// Shortest plug (m) [4.8e-3 = d: a plug holds at least one element].
+    pub min_plug_m: f64,
+}
+
+impl Default for WaveParams {
+    fn default() -> Self {
+        WaveParams {
+            sphere_diameter_m: 4.8e-3,
+            smooth_s: 0.05,
+            min_swing_m: 2.4e-3,
+            min_frequency_hz: 0.2,
+            max_frequency_hz: 10.0,
+            plug_phi: None,
+            min_contrast: 0.1,
+            min_plug_m: 4.8e-3,
+        }
+    }
+}
+
+/// One plug seen in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plug {
+    /// Frame time (s).
+    pub time_s: f64,
+    /// Lower edge, from the distributor (m).
+    pub z_lo_m: f64,
+    /// Upper edge (m).
+    pub z_hi_m: f64,
+}
+
+impl Plug {
+    /// Length along the axis (m).
+    pub fn length_m(&self) -> f64 {
+        self.z_hi_m - self.z_lo_m
+    }
+}
+
+/// Celerities of the bed's top from H(t).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Celerities {
+    /// Mean upward celerity over the rising legs (m/s, > 0); None without a full rising leg.
+    pub c_up_m_s: Option<f64>,
+    /// Mean downward celerity over the falling legs (m/s, < 0); None without a full falling leg.
+    pub c_down_m_s: Option<f64>,
+    /// Number of full rising legs.
+    pub rises: usize,
+    /// Number of full falling legs.
+    pub falls: usize,
+}
+
+/// Result of [`analyse_waves`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct WaveSummary {
+    /// Frame times (s).
+    pub times_s: Vec<f64>,
+    /// Bed height per frame (m).
+    pub height_m: Vec<f64>,
+    /// Mean bed height H (m); NaN without frames.
+    pub mean_height_m: f64,
+    /// Celerities of the top.
+    pub celerities: Celerities,
+    /// Frequency of the top's oscillation (Hz); None for a record too short or a flat top.
+    pub top_frequency_hz: Option<f64>,
+    /// φ threshold the plugs were found with; None when the bed showed no plugs.
+    pub plug_phi: Option<f64>,
+    /// Every plug in every frame.
+    pub plugs: Vec<Plug>,
+    /// Mean plug length λ (m); None without plugs.
+    pub lambda_m: Option<f64>,
+    /// Mean distance between the centres of neighbouring plugs of a frame (m).
+    pub plug_spacing_m: Option<f64>,
+}
+
+/// Median step between consecutive times (s); None for fewer than two.
+fn median_step(times_s: &[f64]) -> Option<f64> {
+    let mut d: Vec<f64> = times_s.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
+}
+
+/// Centred moving average over `window_s` (in samples: the window over the median time step,
+/// odd; narrowed symmetrically at the ends so no end is biased).
+pub fn smooth_series(times_s: &[f64], values: &[f64], window_s: f64) -> Vec<f64> {
+    let n = values.len();
+    let Some(dt) = median_step(times_s).filter(|d| *d > 0.0) else {
+        return values.to_vec();
+    };
+    let half = ((window_s / dt - 1.0) / 2.0).round().max(0.0) as usize;
+    (0..n)
+        .map(|i| {
+            let h = half.min(i).min(n - 1 - i);
+            values[i - h..=i + h].iter().sum::<f64>() / (2 * h + 1) as f64
+        })
+        .collect()
+}
+
+/// Indices of the turning points of `x` with hysteresis `swing`: a maximum is confirmed once `x`
+/// has fallen `swing` below it, a minimum once it has risen `swing` above it. The first
+/// sample is not a turning point (the record may start mid-leg).
+pub fn turning_points(x: &[f64], swing: f64) -> Vec<usize> {
+    let mut out = Vec::new();
+    if x.is_empty() {
+        return out;
+    }
+    let (mut lo, mut hi) = (0usize, 0usize);
+    // 0: direction not known yet; 1: rising (ext = running max); -1: falling.
+    let mut dir = 0i8;
+    let mut ext = 0usize;
+    for i in 1..x.len() {
+        match dir {
+            0 => {
+                if x[i] > x[hi] {
+                    hi = i;
+                }
+                if x[i] < x[lo] {
+                    lo = i;
+                }
+                if x[i] - x[lo] >= swing {
+                    if lo > 0 {
+                        out.push(lo);
+                    }
+                    dir = 1;
+                    ext = i;
+                } else if x[hi] - x[i] >= swing {
+                    if hi > 0 {
+                        out.push(hi);
+                    }
+                    dir = -1;
+                    ext = i;
+                }
+            }
+            1 => {
+                if x[i] > x[ext] {
+                    ext = i;
+                } else if x[ext] - x[i] >= swing {
+                    out.push(ext);
+                    dir = -1;
+                    ext = i;
+                }
+            }
+            _ => {
+                if x[i] < x[ext] {
+                    ext = i;
+                } else if x[i] - x[ext] >= swing {
+                    out.push(ext);
+                    dir = 1;
+                    ext = i;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// c_up and c_down of the bed's top from H(t): smoothed over `smooth_s`, cut at the turning
+/// points of hysteresis `min_swing_m`; each celerity is the height gained (lost) over its full
+/// legs divided by their duration (see the module documentation for why).
+pub fn top_celerities(
+    times_s: &[f64],
+    height_m: &[f64],
+    smooth_s: f64,
+    min_swing_m: f64,
+) -> Celerities {
+    let h = smooth_series(times_s, height_m, smooth_s);
+    let tp = turning_points(&h, min_swing_m);
+    let (mut up, mut up_t, mut down, mut down_t, mut rises, mut falls) = (0.0, 0.0, 0.0, 0.0, 0, 0);
+    for w in tp.windows(2) {
+        let (dh, dt) = (h[w[1]] - h[w[0]], times_s[w[1]] - times_s[w[0]]);
+        if dt <= 0.0 {
+            continue;
+        }
+        if dh > 0.0 {
+            up += dh;
+            up_t += dt;
+            rises += 1;
+        } else {
+            down += dh;
+            down_t += dt;
+            falls += 1;
+        }
+    }
+    Celerities {
+        c_up_m_s: (rises > 0).then(|| up / up_t),
+        c_down_m_s: (falls > 0).then(|| down / down_t),
+        rises,
+        falls,
+    }
+}
+
+/// Frequency (Hz) of the largest peak of the periodogram of `values(t)` between `min_hz` and
+/// `max_hz` (capped at the Nyquist frequency of the median step): linear trend removed, Hann
+/// window, DFT evaluated on a grid of 1/(10 T) (T the record length), peak refined by a
+/// parabola through its three grid points. None for fewer than 8 samples, an empty band or a
+/// flat signal.
+pub fn top_frequency_hz(times_s: &[f64], values: &[f64], min_hz: f64, max_hz: f64) -> Option<f64> {
+    let n = values.len().min(times_s.len());
+    if n < 8 {
+        return None;
+    }
+    let (t, v) = (&times_s[..n], &values[..n]);
+    let dt = median_step(t)?;
+    let span = t[n - 1] - t[0];
+    if !(dt > 0.0 && span > 0.0) {
+        return None;
+    }
+    let max_hz = max_hz.min(0.5 / dt);
+    if max_hz.is_nan() || max_hz <= min_hz {
+        return None;
+    }
+    // Detrend (least squares line), then Hann window over the record.
+    let nf = n as f64;
+    let tm = t.iter().sum::<f64>() / nf;
+    let vm = v.iter().sum::<f64>() / nf;
+    let stt: f64 = t.iter().map(|x| (x - tm).powi(2)).sum();
+    let slope = if stt > 0.0 {
+        t.iter()
+            .zip(v)
+            .map(|(x, y)| (x - tm) * (y - vm))
+            .sum::<f64>()
+            / stt
+    } else {
+        0.0
+    };
+    let y: Vec<f64> = t
+        .iter()
+        .zip(v)
+        .map(|(x, val)| {
+            let w = 0.5 - 0.5 * (2.0 * PI * (x - t[0]) / span).cos();
+            w * (val - vm - slope * (x - tm))
+        })
+        .collect();
+    if y.iter().all(|x| x.abs() < 1e-15) {
+        return None;
+    }
+    let df = 0.1 / span;
+    let m = ((max_hz - min_hz) / df).floor() as usize + 1;
+    let power = |f: f64| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (x, yy) in t.iter().zip(&y) {
+            let (s, c) = (2.0 * PI * f * (x - t[0])).sin_cos();
+            re += yy * c;
+            im -= yy * s;
+        }
+        re * re + im * im
+    };
+    let p: Vec<f64> = (0..m).map(|k| power(min_hz + k as f64 * df)).collect();
+    let k = p
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(k, _)| k)?;
+    let mut f = min_hz + k as f64 * df;
+    if k > 0 && k + 1 < m {
+        let (a, b, c) = (p[k - 1], p[k], p[k + 1]);
+        let den = a - 2.0 * b + c;
+        if den < 0.0 {
+            f += df * 0.5 * (a - c) / den;
+        }
+    }
+    Some(f)
+}
+
+/// The φ threshold of plugs: midpoint between the 10th and 90th percentiles of φ in the bins
+/// inside the bed (centre below H of the frame) over the record; None when their spread is
+/// below `min_contrast` or the bed is empty.
+pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> Option<f64> {
+    let mut v: Vec<f64> = Vec::new();
+    for (k, &h) in height_m.iter().enumerate().take(field.frames()) {
+        v.extend(
+            field
+                .z_m
+                .iter()
+                .zip(field.row(k))
+                .filter(|(z, _)| **z < h)
+                .map(|(_, p)| *p),
+        );
+    }
+    if v.len() < 2 {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    let (lo, hi) = (q(0.1), q(0.9));
+    (hi - lo >= min_contrast).then_some(0.5 * (lo + hi))
+}
+
+/// Plugs of every frame: maximal runs of bins with φ ≥ `plug_phi` whose lower edge is inside
+/// the bed (below H of the frame) and that rest on a dilute gap (a run starting at the lowest
+/// bin is the bed on the distributor, not a plug); edges interpolated linearly to where φ
+/// crosses `plug_phi`; runs shorter than `min_plug_m` dropped.
+pub fn detect_plugs(
+    field: &PhiField,
+    height_m: &[f64],
+    plug_phi: f64,
+    min_plug_m: f64,
+) -> Vec<Plug> {
+    let mut out = Vec::new();
+    let (n, bin) = (field.bins(), field.bin_m);
+    let z = &field.z_m;
+    for (k, &h) in height_m.iter().enumerate().take(field.frames()) {
+        let row = field.row(k);
+        let mut i = 1;
+        while i < n {
+            if row[i] >= plug_phi && row[i - 1] < plug_phi {
+                let z_lo = z[i - 1] + bin * (plug_phi - row[i - 1]) / (row[i] - row[i - 1]);
+                let mut j = i;
+                while j + 1 < n && row[j + 1] >= plug_phi {
+                    j += 1;
+                }
+                let z_hi = if j + 1 < n {
+                    z[j] + bin * (row[j] - plug_phi) / (row[j] - row[j + 1])
+                } else {
+                    z[j] + 0.5 * bin
+                };
+                if z_lo < h && z_hi - z_lo >= min_plug_m {
+                    out.push(Plug {
+                        time_s: field.times_s[k],
+                        z_lo_m: z_lo,
+                        z_hi_m: z_hi,
+                    });
+                }
+                i = j + 1;
+            } else {
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Mean distance between the centres of neighbouring plugs of the same frame (m).
+fn mean_spacing(plugs: &[Plug]) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for w in plugs.windows(2) {
+        if w[0].time_s == w[1].time_s {
+            sum += 0.5 * (w[1].z_lo_m + w[1].z_hi_m - w[0].z_lo_m - w[0].z_hi_m);
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// The whole bed-wave analysis of a φ field (see the module documentation).
+pub fn analyse_waves(field: &PhiField, p: &WaveParams) -> WaveSummary {
+    let height_m = field.bed_heights_m(p.sphere_diameter_m);
+    let times_s = field.times_s.clone();
+    let mean_height_m = height_m.iter().sum::<f64>() / height_m.len() as f64;
+    let celerities = top_celerities(&times_s, &height_m, p.smooth_s, p.min_swing_m);
+    let top_frequency_hz =
+        top_frequency_hz(&times_s, &height_m, p.min_frequency_hz, p.max_frequency_hz);
+    let plug_phi = p
+        .plug_phi
+        .or_else(|| plug_threshold(field, &height_m, p.min_contrast));
+    let plugs = plug_phi
+        .map(|t| detect_plugs(field, &height_m, t, p.min_plug_m))
+        .unwrap_or_default();
+    let lambda_m = (!plugs.is_empty())
+        .then(|| plugs.iter().map(Plug::length_m).sum::<f64>() / plugs.len() as f64);
+    let plug_spacing_m = mean_spacing(&plugs);
+    WaveSummary {
+        times_s,
+        height_m,
+        mean_height_m,
+        celerities,
+        top_frequency_hz,
+        plug_phi,
+        plugs,
+        lambda_m,
+        plug_spacing_m,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// φ of a box [a, b] of value `inside` over `outside`, averaged exactly over bin `z ± bin/2`.
+    fn box_avg(z: f64, bin: f64, a: f64, b: f64) -> f64 {
+        let (lo, hi) = (z - 0.5 * bin, z + 0.5 * bin);
+        ((hi.min(b) - lo.max(a)).max(0.0)) / bin
+    }
+
+    /// A deterministic noise in [−1, 1].
+    fn noise(i: usize) -> f64 {
+        let x = (i as u64)
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn oscillating_top_gives_mean_height_frequency_and_celerities() {
+        // φ = 0.5 on [0, H(t)], H = H0 + A sin 2πft, sampled at 100 Hz for 20 s on bins of d:
+        // mean H within 1 %, f within 2 %, c_up = 4Af and c_down = −4Af within 5 %.
+        let (h0, amp, f) = (0.15, 0.02, 1.5);
+        let bin = 0.0048;
+        let mut field = PhiField::new(0.4, bin);
+        for k in 0..2000 {
+            let t = k as f64 * 0.01;
+            let h = h0 + amp * (2.0 * PI * f * t).sin();
+            let row: Vec<f64> = field
+                .z_m
+                .iter()
+                .map(|&z| 0.5 * box_avg(z, bin, 0.0, h))
+                .collect();
+            field.push_row(t, &row);
+        }
+        let s = analyse_waves(&field, &WaveParams::default());
+        assert!(
+            (s.mean_height_m / h0 - 1.0).abs() < 0.01,
+            "H {}",
+            s.mean_height_m
+        );
+        let fr = s.top_frequency_hz.unwrap();
+        assert!((fr / f - 1.0).abs() < 0.02, "f {fr}");
+        let c = 4.0 * amp * f;
+        let up = s.celerities.c_up_m_s.unwrap();
+        let down = s.celerities.c_down_m_s.unwrap();
+        assert!((up / c - 1.0).abs() < 0.05, "c_up {up} vs {c}");
+        assert!((down / -c - 1.0).abs() < 0.05, "c_down {down} vs {}", -c);
+        assert!(
+            s.celerities.rises >= 25 && s.celerities.falls >= 25,
+            "{:?}",
+            s.celerities
+        );
+        // A uniform bed has no plugs.
+        assert!(s.plugs.is_empty() && s.lambda_m.is_none());
+    }
+
+    #[test]
+    fn celerities_and_frequency_survive_frame_noise() {
+        // H(t) with ±1 mm uniform noise per frame (a fifth of a sphere): the same tolerances
+        // (c within 5 %, f within 2 %).
+        let (h0, amp, f) = (0.2, 0.025, 1.3);
+        let t: Vec<f64> = (0..3000).map(|k| k as f64 * 0.005).collect();
+        let h: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(i, t)| h0 + amp * (2.0 * PI * f * t).sin() + 1e-3 * noise(i))
+            .collect();
+        let p = WaveParams::default();
+        let c = top_celerities(&t, &h, p.smooth_s, p.min_swing_m);
+        let want = 4.0 * amp * f;
+        let (up, down) = (c.c_up_m_s.unwrap(), c.c_down_m_s.unwrap());
+        assert!((up / want - 1.0).abs() < 0.05, "c_up {up} vs {want}");
+        assert!(
+            (down / -want - 1.0).abs() < 0.05,
+            "c_down {down} vs {}",
+            -want
+        );
+        let fr = top_frequency_hz(&t, &h, 0.2, 10.0).unwrap();
+        assert!((fr / f - 1.0).abs() < 0.02, "f {fr}");
+    }
+
+    #[test]
+    fn plugs_of_known_length_moving_up() {
+        // Gaps of φ = 0.2 in a bed [0, 0.25] m; three plugs of φ = 0.6 and length 33 mm
+        // (1.3 D) at 80 mm spacing moving up at 0.02 m/s for 1 s, on bins of d = 4.8 mm:
+        // λ within 5 %, spacing within 5 %, three plugs every frame.
+        let bin = 0.0048;
+        let (len, gap, speed) = (0.033, 0.08, 0.02);
+        let mut field = PhiField::new(0.4, bin);
+        let frames = 100;
+        for k in 0..frames {
+            let t = k as f64 * 0.01;
+            let row: Vec<f64> = field
+                .z_m
+                .iter()
+                .map(|&z| {
+                    let mut p = 0.2 * box_avg(z, bin, 0.0, 0.25);
+                    for j in 0..3 {
+                        let a = 0.03 + j as f64 * gap + speed * t;
+                        p += 0.4 * box_avg(z, bin, a, a + len);
+                    }
+                    p
+                })
+                .collect();
+            field.push_row(t, &row);
+        }
+        let s = analyse_waves(&field, &WaveParams::default());
+        let thr = s.plug_phi.unwrap();
+        assert!((thr - 0.4).abs() < 0.02, "threshold {thr}");
+        assert_eq!(
+            s.plugs.len(),
+            3 * frames,
+            "{:?}",
+            &s.plugs[..6.min(s.plugs.len())]
+        );
+        let lam = s.lambda_m.unwrap();
+        assert!((lam / len - 1.0).abs() < 0.05, "λ {lam}");
+        let sp = s.plug_spacing_m.unwrap();
+        assert!((sp / gap - 1.0).abs() < 0.05, "spacing {sp}");
+        // The plugs move: the first plug's lower edge rises by speed × 0.99 s within a bin/4.
+        let first: Vec<&Plug> = s.plugs.iter().step_by(3).collect();
+        let rise = first[frames - 1].z_lo_m - first[0].z_lo_m;
+        assert!((rise - speed * 0.99).abs() < 0.25 * bin, "rise {rise}");
+    }
+
+    #[test]
+    fn turning_points_ignore_small_wiggles() {
+        let x = [0.0, 1.0, 0.9, 2.0, 1.0, 0.0, 0.05, -1.0, 0.5];
+        assert_eq!(turning_points(&x, 0.5), vec![3, 7]);
+        assert!(turning_points(&[], 1.0).is_empty());
+    }
+}
