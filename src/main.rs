@@ -12,6 +12,7 @@ mod render;
 mod simulate;
 mod theta;
 mod track;
+mod waves;
 
 use clap::{Parser, Subcommand};
 
@@ -40,6 +41,9 @@ enum Command {
     Track(Box<track::TrackArgs>),
     /// Granular temperature of wall particles (Eq. 3), 10·log θ diagram, V_rms, jams.
     Theta(theta::ThetaArgs),
+    /// Bed waves from the solids fraction φ(z, t) of a run or a phi.csv: bed height H, c_up,
+    /// c_down, plugs and λ, top frequency (Table 3), and the spatio-temporal φ diagram.
+    Waves(waves::WavesArgs),
     /// Two θ analyses side by side on identical axes and colour scale, with the difference.
     Compare(compare::CompareArgs),
     /// The main job on the embedded default case: simulate → render → track → θ (tracked and
@@ -56,6 +60,7 @@ fn dispatch(command: &Command) -> error::CliResult {
         Command::Render(a) => render::run(a),
         Command::Track(a) => track::run(a),
         Command::Theta(a) => theta::run(a),
+        Command::Waves(a) => waves::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),
     }

@@ -105,7 +105,8 @@ pub struct WaveSummary {
     pub mean_height_m: f64,
     /// Celerities of the top.
     pub celerities: Celerities,
-    /// Frequency of the top's oscillation (Hz); None for a record too short or a flat top.
+    /// Frequency of the top's oscillation (Hz); None for a record too short or a top that does
+    /// not swing by `min_swing_m` at least twice.
     pub top_frequency_hz: Option<f64>,
     /// φ threshold the plugs were found with; None when the bed showed no plugs.
     pub plug_phi: Option<f64>,
@@ -239,8 +240,8 @@ pub fn top_celerities(
 /// Frequency (Hz) of the largest peak of the periodogram of `values(t)` between `min_hz` and
 /// `max_hz` (capped at the Nyquist frequency of the median step): linear trend removed, Hann
 /// window, DFT evaluated on a grid of 1/(10 T) (T the record length), peak refined by a
-/// parabola through its three grid points. None for fewer than 8 samples, an empty band or a
-/// flat signal.
+/// parabola through its three grid points. None for fewer than 8 samples, an empty band, a
+/// flat signal or a maximum at an edge of the band.
 pub fn top_frequency_hz(times_s: &[f64], values: &[f64], min_hz: f64, max_hz: f64) -> Option<f64> {
     let n = values.len().min(times_s.len());
     if n < 8 {
@@ -298,15 +299,14 @@ pub fn top_frequency_hz(times_s: &[f64], values: &[f64], min_hz: f64, max_hz: f6
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(b.1))
         .map(|(k, _)| k)?;
-    let mut f = min_hz + k as f64 * df;
-    if k > 0 && k + 1 < m {
-        let (a, b, c) = (p[k - 1], p[k], p[k + 1]);
-        let den = a - 2.0 * b + c;
-        if den < 0.0 {
-            f += df * 0.5 * (a - c) / den;
-        }
+    // A maximum at an edge of the band is drift or noise leaking in, not an oscillation.
+    if k == 0 || k + 1 >= m {
+        return None;
     }
-    Some(f)
+    let (a, b, c) = (p[k - 1], p[k], p[k + 1]);
+    let den = a - 2.0 * b + c;
+    let shift = if den < 0.0 { 0.5 * (a - c) / den } else { 0.0 };
+    Some(min_hz + (k as f64 + shift) * df)
 }
 
 /// The φ threshold of plugs: midpoint between the 10th and 90th percentiles of φ in the bins
@@ -395,8 +395,12 @@ pub fn analyse_waves(field: &PhiField, p: &WaveParams) -> WaveSummary {
     let times_s = field.times_s.clone();
     let mean_height_m = height_m.iter().sum::<f64>() / height_m.len() as f64;
     let celerities = top_celerities(&times_s, &height_m, p.smooth_s, p.min_swing_m);
-    let top_frequency_hz =
-        top_frequency_hz(&times_s, &height_m, p.min_frequency_hz, p.max_frequency_hz);
+    // A top that never swings by `min_swing_m` does not oscillate: no frequency (the spectrum
+    // of a resting bed's jitter has a maximum somewhere, which would mean nothing).
+    let oscillates = celerities.rises + celerities.falls >= 2;
+    let top_frequency_hz = oscillates
+        .then(|| top_frequency_hz(&times_s, &height_m, p.min_frequency_hz, p.max_frequency_hz))
+        .flatten();
     let plug_phi = p
         .plug_phi
         .or_else(|| plug_threshold(field, &height_m, p.min_contrast));
@@ -499,6 +503,29 @@ mod tests {
         );
         let fr = top_frequency_hz(&t, &h, 0.2, 10.0).unwrap();
         assert!((fr / f - 1.0).abs() < 0.02, "f {fr}");
+    }
+
+    #[test]
+    fn a_resting_top_has_no_celerity_and_no_frequency() {
+        // A settled bed: H = 0.1 m with ±1 mm frame jitter (below the d/2 hysteresis).
+        let mut field = PhiField::new(0.3, 0.0048);
+        for k in 0..500 {
+            let h = 0.1 + 1e-3 * noise(k);
+            let row: Vec<f64> = field
+                .z_m
+                .iter()
+                .map(|&z| 0.55 * box_avg(z, 0.0048, 0.0, h))
+                .collect();
+            field.push_row(k as f64 * 0.01, &row);
+        }
+        let s = analyse_waves(&field, &WaveParams::default());
+        assert!(
+            (s.mean_height_m / 0.1 - 1.0).abs() < 0.01,
+            "H {}",
+            s.mean_height_m
+        );
+        assert_eq!(s.celerities.rises + s.celerities.falls, 0);
+        assert!(s.celerities.c_up_m_s.is_none() && s.top_frequency_hz.is_none());
     }
 
     #[test]
