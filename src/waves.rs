@@ -187,6 +187,18 @@ fn window(
     Ok(w)
 }
 
+/// The analysis parameters for spheres of diameter `d` (m): the defaults, with every length
+/// that is a sphere diameter (or half of one) in `WaveParams::default` scaled to `d`.
+pub fn wave_params(d: f64) -> WaveParams {
+    WaveParams {
+        sphere_diameter_m: d,
+        min_swing_m: 0.5 * d,
+        min_plug_m: d,
+        bottom_margin_m: d,
+        ..WaveParams::default()
+    }
+}
+
 /// The bed-wave analysis of a run directory (for `waves` and `reproduce`).
 pub fn waves_of_run(run: &Path, o: &RunWaveOptions) -> Result<RunWaves, CliError> {
     let case = load_case(&run.join("case.toml"), &[]).map_err(input_err)?;
@@ -205,12 +217,7 @@ pub fn waves_of_run(run: &Path, o: &RunWaveOptions) -> Result<RunWaves, CliError
             },
     ));
     let field = window(&field, from_s, o.to_s, run)?;
-    let params = WaveParams {
-        sphere_diameter_m: d,
-        min_swing_m: 0.5 * d,
-        min_plug_m: d,
-        ..WaveParams::default()
-    };
+    let params = wave_params(d);
     let summary = analyse_waves(&field, &params);
     Ok(RunWaves {
         case,
@@ -294,6 +301,12 @@ fn summary_toml(
         s.plug_phi,
         "φ inside the bed too uniform for plugs",
     );
+    opt(
+        &mut t,
+        "gap_phi",
+        s.gap_phi,
+        "φ inside the bed too uniform for plugs",
+    );
     let _ = writeln!(t, "plugs = {}", s.plugs.len());
     opt(
         &mut t,
@@ -363,12 +376,7 @@ pub fn run(a: &WavesArgs) -> CliResult {
             .map(|_| "--bin-mm ignored: a phi.csv keeps its own bins".to_string());
         let field = window(&field, a.from, a.to, &a.input)?;
         let d = mm(a.sphere_diameter_mm).unwrap_or(4.8e-3);
-        let params = WaveParams {
-            sphere_diameter_m: d,
-            min_swing_m: 0.5 * d,
-            min_plug_m: d,
-            ..WaveParams::default()
-        };
+        let params = wave_params(d);
         let summary = analyse_waves(&field, &params);
         let d_pipe = mm(a.pipe_diameter_mm).unwrap_or(25.4e-3);
         (field, summary, params, d_pipe, None, note)

@@ -37,15 +37,20 @@ pub struct WaveParams {
     pub min_frequency_hz: f64,
     /// Highest frequency searched (Hz) [10, or the Nyquist frequency if lower].
     pub max_frequency_hz: f64,
-    /// φ above which a bin is dense (part of a plug) [None: the midpoint between the 10th and
-    /// 90th percentiles of φ inside the bed over the record, so the edge of a plug is where φ
-    /// is halfway between gap and plug whatever the calibration of φ (images, simulation)].
+    /// φ above which a bin is dense (part of a plug; then every gap below it separates plugs)
+    /// [None: [`plug_threshold`] — the midpoint between the 10th and 90th percentiles of φ
+    /// inside the bed over the record, so the edge of a plug is where φ is halfway between gap
+    /// and plug whatever the calibration of φ (images, simulation)].
     pub plug_phi: Option<f64>,
     /// Smallest 90th − 10th percentile spread of φ inside the bed for plugs to be sought when
     /// `plug_phi` is None (–) [0.1: below it the bed is uniform, no dense/dilute alternation].
     pub min_contrast: f64,
     /// Shortest plug (m) [4.8e-3 = d: a plug holds at least one element].
     pub min_plug_m: f64,
+    /// A dense run whose lower edge is within this distance of the distributor (m) is the bed
+    /// resting on it, not a plug [4.8e-3 = d: the first layer on the distributor is less dense
+    /// than the bulk (wall ordering), which would otherwise make a packed bed one long plug].
+    pub bottom_margin_m: f64,
 }
 
 impl Default for WaveParams {
@@ -59,6 +64,7 @@ impl Default for WaveParams {
             plug_phi: None,
             min_contrast: 0.1,
             min_plug_m: 4.8e-3,
+            bottom_margin_m: 4.8e-3,
         }
     }
 }
@@ -110,6 +116,8 @@ pub struct WaveSummary {
     pub top_frequency_hz: Option<f64>,
     /// φ threshold the plugs were found with; None when the bed showed no plugs.
     pub plug_phi: Option<f64>,
+    /// φ a gap between plugs must fall below (see [`PlugLevels`]).
+    pub gap_phi: Option<f64>,
     /// Every plug in every frame.
     pub plugs: Vec<Plug>,
     /// Mean plug length λ (m); None without plugs.
@@ -309,10 +317,20 @@ pub fn top_frequency_hz(times_s: &[f64], values: &[f64], min_hz: f64, max_hz: f6
     Some(min_hz + (k as f64 + shift) * df)
 }
 
-/// The φ threshold of plugs: midpoint between the 10th and 90th percentiles of φ in the bins
-/// inside the bed (centre below H of the frame) over the record; None when their spread is
+/// φ levels of plugs: a bin is dense from `plug_phi`; two dense runs are one plug unless the
+/// gap between them falls below `gap_phi` (≤ `plug_phi`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlugLevels {
+    pub plug_phi: f64,
+    pub gap_phi: f64,
+}
+
+/// The φ levels of plugs from the 10th (lo) and 90th (hi) percentiles of φ in the bins inside
+/// the bed (centre below H of the frame) over the record: `plug_phi` the midpoint, `gap_phi` a
+/// quarter of the way up (a gap must be nearer the dilute level than the plug edge is, so the
+/// layering of a packed plug, a few hundredths in φ, does not cut it). None when hi − lo is
 /// below `min_contrast` or the bed is empty.
-pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> Option<f64> {
+pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> Option<PlugLevels> {
     let mut v: Vec<f64> = Vec::new();
     for (k, &h) in height_m.iter().enumerate().take(field.frames()) {
         v.extend(
@@ -330,24 +348,33 @@ pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> 
     v.sort_by(f64::total_cmp);
     let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
     let (lo, hi) = (q(0.1), q(0.9));
-    (hi - lo >= min_contrast).then_some(0.5 * (lo + hi))
+    (hi - lo >= min_contrast).then_some(PlugLevels {
+        plug_phi: 0.5 * (lo + hi),
+        gap_phi: lo + 0.25 * (hi - lo),
+    })
 }
 
-/// Plugs of every frame: maximal runs of bins with φ ≥ `plug_phi` whose lower edge is inside
-/// the bed (below H of the frame) and that rest on a dilute gap (a run starting at the lowest
-/// bin is the bed on the distributor, not a plug); edges interpolated linearly to where φ
-/// crosses `plug_phi`; runs shorter than `min_plug_m` dropped.
+/// Plugs of every frame: runs of bins with φ ≥ `plug_phi`, merged across gaps whose φ stays
+/// at or above `gap_phi`; kept when the lower edge is inside the bed (below H of the frame)
+/// and at least `bottom_margin_m` above the distributor (a run from lower down is the bed
+/// resting on it, not a plug), and the plug is at least `min_plug_m` long. Edges interpolated
+/// linearly to where φ crosses `plug_phi`.
 pub fn detect_plugs(
     field: &PhiField,
     height_m: &[f64],
-    plug_phi: f64,
+    levels: PlugLevels,
     min_plug_m: f64,
+    bottom_margin_m: f64,
 ) -> Vec<Plug> {
+    let PlugLevels { plug_phi, gap_phi } = levels;
     let mut out = Vec::new();
     let (n, bin) = (field.bins(), field.bin_m);
     let z = &field.z_m;
+    // Runs of one frame: (first bin, last bin, lower edge, upper edge).
+    let mut runs: Vec<(usize, usize, f64, f64)> = Vec::new();
     for (k, &h) in height_m.iter().enumerate().take(field.frames()) {
         let row = field.row(k);
+        runs.clear();
         let mut i = 1;
         while i < n {
             if row[i] >= plug_phi && row[i - 1] < plug_phi {
@@ -361,16 +388,25 @@ pub fn detect_plugs(
                 } else {
                     z[j] + 0.5 * bin
                 };
-                if z_lo < h && z_hi - z_lo >= min_plug_m {
-                    out.push(Plug {
-                        time_s: field.times_s[k],
-                        z_lo_m: z_lo,
-                        z_hi_m: z_hi,
-                    });
+                match runs.last_mut() {
+                    Some(last) if row[last.1 + 1..i].iter().all(|&p| p >= gap_phi) => {
+                        last.1 = j;
+                        last.3 = z_hi;
+                    }
+                    _ => runs.push((i, j, z_lo, z_hi)),
                 }
                 i = j + 1;
             } else {
                 i += 1;
+            }
+        }
+        for &(_, _, z_lo, z_hi) in &runs {
+            if z_lo < h && z_lo >= bottom_margin_m && z_hi - z_lo >= min_plug_m {
+                out.push(Plug {
+                    time_s: field.times_s[k],
+                    z_lo_m: z_lo,
+                    z_hi_m: z_hi,
+                });
             }
         }
     }
@@ -401,11 +437,15 @@ pub fn analyse_waves(field: &PhiField, p: &WaveParams) -> WaveSummary {
     let top_frequency_hz = oscillates
         .then(|| top_frequency_hz(&times_s, &height_m, p.min_frequency_hz, p.max_frequency_hz))
         .flatten();
-    let plug_phi = p
-        .plug_phi
-        .or_else(|| plug_threshold(field, &height_m, p.min_contrast));
-    let plugs = plug_phi
-        .map(|t| detect_plugs(field, &height_m, t, p.min_plug_m))
+    let levels = match p.plug_phi {
+        Some(t) => Some(PlugLevels {
+            plug_phi: t,
+            gap_phi: t,
+        }),
+        None => plug_threshold(field, &height_m, p.min_contrast),
+    };
+    let plugs = levels
+        .map(|l| detect_plugs(field, &height_m, l, p.min_plug_m, p.bottom_margin_m))
         .unwrap_or_default();
     let lambda_m = (!plugs.is_empty())
         .then(|| plugs.iter().map(Plug::length_m).sum::<f64>() / plugs.len() as f64);
@@ -416,7 +456,8 @@ pub fn analyse_waves(field: &PhiField, p: &WaveParams) -> WaveSummary {
         mean_height_m,
         celerities,
         top_frequency_hz,
-        plug_phi,
+        plug_phi: levels.map(|l| l.plug_phi),
+        gap_phi: levels.map(|l| l.gap_phi),
         plugs,
         lambda_m,
         plug_spacing_m,
@@ -526,6 +567,58 @@ mod tests {
         );
         assert_eq!(s.celerities.rises + s.celerities.falls, 0);
         assert!(s.celerities.c_up_m_s.is_none() && s.top_frequency_hz.is_none());
+    }
+
+    #[test]
+    fn layering_does_not_cut_a_plug() {
+        // Two dilute bins (φ = 0.2) under a packed column whose layers alternate 0.5 / 0.32 up
+        // to 0.07 m: the 0.32 layers fall below the plug level (0.35) but not below the gap
+        // level (0.275), so each frame has exactly one plug, from ≈ 9.6 mm to 0.07 m (within a
+        // bin).
+        let mut field = PhiField::new(0.2, 0.0048);
+        for k in 0..50 {
+            let row: Vec<f64> = (0..field.bins())
+                .map(|i| match i {
+                    0 | 1 => 0.2,
+                    _ if field.z_m[i] < 0.07 => [0.5, 0.32][i % 2],
+                    _ => 0.0,
+                })
+                .collect();
+            field.push_row(k as f64 * 0.01, &row);
+        }
+        let s = analyse_waves(&field, &WaveParams::default());
+        assert_eq!(s.plugs.len(), 50, "{:?} {:?}", s.plug_phi, s.gap_phi);
+        let p = s.plugs[0];
+        assert!((p.z_lo_m - 0.0096).abs() < 0.0048, "{p:?}");
+        assert!((p.z_hi_m - 0.07).abs() < 0.0048, "{p:?}");
+    }
+
+    #[test]
+    fn a_settled_bed_on_the_distributor_is_no_plug() {
+        // φ on bins of d of the settled duo150 bed (simulation, t = 2 s): its looser first
+        // layer would make the whole bed one plug without the bottom margin.
+        let profile = [
+            0.3988, 0.4609, 0.4191, 0.4860, 0.4614, 0.5046, 0.4541, 0.4836, 0.4907, 0.4846, 0.4922,
+            0.4754, 0.4594, 0.4730, 0.3318, 0.2422, 0.0247,
+        ];
+        let mut field = PhiField::new(0.2, 0.0048);
+        let mut row = vec![0.0; field.bins()];
+        row[..profile.len()].copy_from_slice(&profile);
+        for k in 0..50 {
+            field.push_row(k as f64 * 0.01, &row);
+        }
+        let s = analyse_waves(&field, &WaveParams::default());
+        assert!(
+            s.plug_phi.is_some(),
+            "the test needs a contrast above min_contrast"
+        );
+        assert!(s.plugs.is_empty(), "{:?}", &s.plugs[..1]);
+        // H: the simulator's bed.csv gave 74.8 mm for this frame (bins of d/8); within d/8.
+        assert!(
+            (s.mean_height_m - 0.0748).abs() < 0.0006,
+            "H {}",
+            s.mean_height_m
+        );
     }
 
     #[test]
