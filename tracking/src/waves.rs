@@ -43,13 +43,16 @@ pub struct WaveParams {
     /// and plug whatever the calibration of φ (images, simulation)].
     pub plug_phi: Option<f64>,
     /// Smallest 90th − 10th percentile spread of φ inside the bed for plugs to be sought when
-    /// `plug_phi` is None (–) [0.1: below it the bed is uniform, no dense/dilute alternation].
+    /// `plug_phi` is None (–) [0.15: above the bin-to-bin scatter of a packed bed on bins of d
+    /// (≈ 0.10 in the simulated settled duo150 and trio200 beds), below the plug/gap contrast
+    /// of a plugging bed (≈ 0.3: plugs near packing, gaps of a few tenths)].
     pub min_contrast: f64,
     /// Shortest plug (m) [4.8e-3 = d: a plug holds at least one element].
     pub min_plug_m: f64,
-    /// A dense run whose lower edge is within this distance of the distributor (m) is the bed
-    /// resting on it, not a plug [4.8e-3 = d: the first layer on the distributor is less dense
-    /// than the bulk (wall ordering), which would otherwise make a packed bed one long plug].
+    /// The layer of this thickness on the distributor (m) is no gap: a dense run needs a
+    /// dilute bin above it to be a plug [4.8e-3 = d: the first layer of spheres on the
+    /// distributor is less dense than the bulk (wall ordering: φ ≈ 0.33–0.40 against ≈ 0.45),
+    /// which would otherwise make a settled bed one long plug].
     pub bottom_margin_m: f64,
 }
 
@@ -62,7 +65,7 @@ impl Default for WaveParams {
             min_frequency_hz: 0.2,
             max_frequency_hz: 10.0,
             plug_phi: None,
-            min_contrast: 0.1,
+            min_contrast: 0.15,
             min_plug_m: 4.8e-3,
             bottom_margin_m: 4.8e-3,
         }
@@ -325,12 +328,19 @@ pub struct PlugLevels {
     pub gap_phi: f64,
 }
 
-/// The φ levels of plugs from the 10th (lo) and 90th (hi) percentiles of φ in the bins inside
-/// the bed (centre below H of the frame) over the record: `plug_phi` the midpoint, `gap_phi` a
+/// The φ levels of plugs from the 10th (lo) and 90th (hi) percentiles of φ in the bins wholly
+/// inside the bed (above the first layer `bottom_margin_m` on the distributor, below H of the
+/// frame) over the record: `plug_phi` the midpoint, `gap_phi` a
 /// quarter of the way up (a gap must be nearer the dilute level than the plug edge is, so the
 /// layering of a packed plug, a few hundredths in φ, does not cut it). None when hi − lo is
 /// below `min_contrast` or the bed is empty.
-pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> Option<PlugLevels> {
+pub fn plug_threshold(
+    field: &PhiField,
+    height_m: &[f64],
+    min_contrast: f64,
+    bottom_margin_m: f64,
+) -> Option<PlugLevels> {
+    let half = 0.5 * field.bin_m;
     let mut v: Vec<f64> = Vec::new();
     for (k, &h) in height_m.iter().enumerate().take(field.frames()) {
         v.extend(
@@ -338,7 +348,7 @@ pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> 
                 .z_m
                 .iter()
                 .zip(field.row(k))
-                .filter(|(z, _)| **z < h)
+                .filter(|(z, _)| **z - half >= bottom_margin_m - 1e-12 && **z + half <= h)
                 .map(|(_, p)| *p),
         );
     }
@@ -355,10 +365,11 @@ pub fn plug_threshold(field: &PhiField, height_m: &[f64], min_contrast: f64) -> 
 }
 
 /// Plugs of every frame: runs of bins with φ ≥ `plug_phi`, merged across gaps whose φ stays
-/// at or above `gap_phi`; kept when the lower edge is inside the bed (below H of the frame)
-/// and at least `bottom_margin_m` above the distributor (a run from lower down is the bed
-/// resting on it, not a plug), and the plug is at least `min_plug_m` long. Edges interpolated
-/// linearly to where φ crosses `plug_phi`.
+/// at or above `gap_phi`; kept when they rest on a gap (a bin under `gap_phi` below them and
+/// wholly above `bottom_margin_m` — a run without one is the bed resting on the distributor,
+/// not a plug), the lower edge is inside the bed (below H of the frame) and at least
+/// `bottom_margin_m` up, and the plug is at least `min_plug_m` long. Edges interpolated linearly to
+/// where φ crosses `plug_phi`.
 pub fn detect_plugs(
     field: &PhiField,
     height_m: &[f64],
@@ -370,6 +381,11 @@ pub fn detect_plugs(
     let mut out = Vec::new();
     let (n, bin) = (field.bins(), field.bin_m);
     let z = &field.z_m;
+    // The first bin wholly above the bottom margin.
+    let first = z
+        .iter()
+        .position(|&zc| zc - 0.5 * bin >= bottom_margin_m - 1e-12)
+        .unwrap_or(n);
     // Runs of one frame: (first bin, last bin, lower edge, upper edge).
     let mut runs: Vec<(usize, usize, f64, f64)> = Vec::new();
     for (k, &h) in height_m.iter().enumerate().take(field.frames()) {
@@ -400,8 +416,12 @@ pub fn detect_plugs(
                 i += 1;
             }
         }
-        for &(_, _, z_lo, z_hi) in &runs {
-            if z_lo < h && z_lo >= bottom_margin_m && z_hi - z_lo >= min_plug_m {
+        for (r, &(i0, _, z_lo, z_hi)) in runs.iter().enumerate() {
+            // Runs after the first are parted from the one below by a bin under `gap_phi`
+            // (else they were merged); the first needs such a bin below it and above the
+            // bottom margin, or it is the bed resting on the distributor.
+            let on_gap = r > 0 || row[first..i0].iter().any(|&p| p < gap_phi);
+            if on_gap && z_lo < h && z_lo >= bottom_margin_m && z_hi - z_lo >= min_plug_m {
                 out.push(Plug {
                     time_s: field.times_s[k],
                     z_lo_m: z_lo,
@@ -442,7 +462,7 @@ pub fn analyse_waves(field: &PhiField, p: &WaveParams) -> WaveSummary {
             plug_phi: t,
             gap_phi: t,
         }),
-        None => plug_threshold(field, &height_m, p.min_contrast),
+        None => plug_threshold(field, &height_m, p.min_contrast, p.bottom_margin_m),
     };
     let plugs = levels
         .map(|l| detect_plugs(field, &height_m, l, p.min_plug_m, p.bottom_margin_m))
@@ -571,15 +591,15 @@ mod tests {
 
     #[test]
     fn layering_does_not_cut_a_plug() {
-        // Two dilute bins (φ = 0.2) under a packed column whose layers alternate 0.5 / 0.32 up
-        // to 0.07 m: the 0.32 layers fall below the plug level (0.35) but not below the gap
-        // level (0.275), so each frame has exactly one plug, from ≈ 9.6 mm to 0.07 m (within a
-        // bin).
+        // Three dilute bins (φ = 0.2) under a packed column whose layers alternate 0.32 / 0.5
+        // up to 0.07 m: the 0.32 layers fall below the plug level (0.35) but not below the gap
+        // level (0.275), so each frame has exactly one plug, from ≈ 14.4 mm to 0.07 m (within
+        // a bin).
         let mut field = PhiField::new(0.2, 0.0048);
         for k in 0..50 {
             let row: Vec<f64> = (0..field.bins())
                 .map(|i| match i {
-                    0 | 1 => 0.2,
+                    0..=2 => 0.2,
                     _ if field.z_m[i] < 0.07 => [0.5, 0.32][i % 2],
                     _ => 0.0,
                 })
@@ -589,36 +609,67 @@ mod tests {
         let s = analyse_waves(&field, &WaveParams::default());
         assert_eq!(s.plugs.len(), 50, "{:?} {:?}", s.plug_phi, s.gap_phi);
         let p = s.plugs[0];
-        assert!((p.z_lo_m - 0.0096).abs() < 0.0048, "{p:?}");
+        assert!((p.z_lo_m - 0.0144).abs() < 0.0048, "{p:?}");
         assert!((p.z_hi_m - 0.07).abs() < 0.0048, "{p:?}");
     }
 
     #[test]
     fn a_settled_bed_on_the_distributor_is_no_plug() {
-        // φ on bins of d of the settled duo150 bed (simulation, t = 2 s): its looser first
-        // layer would make the whole bed one plug without the bottom margin.
-        let profile = [
+        // φ on bins of d of settled beds (simulation): duo150 at t = 2 s, whose looser first
+        // layer would make the whole bed one plug; the demo case's 60 duos at t = 0.77 s, whose
+        // first layer (0.33) is even below the gap level and puts the lower edge 4.83 mm up.
+        let duo150 = [
             0.3988, 0.4609, 0.4191, 0.4860, 0.4614, 0.5046, 0.4541, 0.4836, 0.4907, 0.4846, 0.4922,
             0.4754, 0.4594, 0.4730, 0.3318, 0.2422, 0.0247,
         ];
-        let mut field = PhiField::new(0.2, 0.0048);
-        let mut row = vec![0.0; field.bins()];
-        row[..profile.len()].copy_from_slice(&profile);
-        for k in 0..50 {
-            field.push_row(k as f64 * 0.01, &row);
+        let duo60 = [
+            0.3348, 0.4518, 0.4097, 0.4061, 0.4355, 0.4844, 0.3091, 0.0255,
+        ];
+        // The settled trio200 bed at t = 4 s: its random bin-to-bin scatter (0.29–0.43) is
+        // not a sequence of plugs (below `min_contrast`).
+        let trio200 = [
+            0.328, 0.353, 0.342, 0.379, 0.391, 0.367, 0.296, 0.360, 0.407, 0.361, 0.293, 0.322,
+            0.321, 0.354, 0.400, 0.427, 0.379, 0.357, 0.337, 0.357, 0.336, 0.374, 0.377, 0.326,
+            0.336, 0.304, 0.353, 0.337, 0.412, 0.313, 0.298, 0.370, 0.360, 0.419, 0.352, 0.327,
+            0.373, 0.350, 0.334, 0.384, 0.112, 0.007,
+        ];
+        // H: the simulator's bed.csv gave 74.8 mm for the duo150 frame (bins of d/8).
+        let cases = [
+            (&duo150[..], Some(0.0748)),
+            (&duo60[..], None),
+            (&trio200[..], None),
+        ];
+        for (profile, bed_csv_m) in cases {
+            if profile.len() == duo60.len() {
+                // The levels the whole demo record gave (plug 0.394, gap 0.357).
+                let mut field = PhiField::new(0.2, 0.0048);
+                let mut row = vec![0.0; field.bins()];
+                row[..profile.len()].copy_from_slice(profile);
+                field.push_row(0.0, &row);
+                let levels = PlugLevels {
+                    plug_phi: 0.394,
+                    gap_phi: 0.357,
+                };
+                let plugs = detect_plugs(&field, &[0.0329], levels, 0.0048, 0.0048);
+                assert!(plugs.is_empty(), "{plugs:?}");
+            }
+            let mut field = PhiField::new(0.3, 0.0048);
+            let mut row = vec![0.0; field.bins()];
+            row[..profile.len()].copy_from_slice(profile);
+            for k in 0..50 {
+                field.push_row(k as f64 * 0.01, &row);
+            }
+            let s = analyse_waves(&field, &WaveParams::default());
+            assert!(s.plugs.is_empty(), "{:?}", &s.plugs[..1]);
+            if let Some(h) = bed_csv_m {
+                // Within d/8.
+                assert!(
+                    (s.mean_height_m - h).abs() < 0.0006,
+                    "H {}",
+                    s.mean_height_m
+                );
+            }
         }
-        let s = analyse_waves(&field, &WaveParams::default());
-        assert!(
-            s.plug_phi.is_some(),
-            "the test needs a contrast above min_contrast"
-        );
-        assert!(s.plugs.is_empty(), "{:?}", &s.plugs[..1]);
-        // H: the simulator's bed.csv gave 74.8 mm for this frame (bins of d/8); within d/8.
-        assert!(
-            (s.mean_height_m - 0.0748).abs() < 0.0006,
-            "H {}",
-            s.mean_height_m
-        );
     }
 
     #[test]
