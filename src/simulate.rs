@@ -1,23 +1,36 @@
-//! `fluidbed simulate CASE --out RUN`: run a case and write the run directory.
+//! `fluidbed simulate CASE --out RUN` runs a case and writes the run directory;
+//! `fluidbed simulate --resume RUN` continues it from its last checkpoint.
 
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
 use crate::progress::bar;
 use clap::Args;
-use fluidbed_sim::case_file::{load_case, to_toml};
-use fluidbed_sim::run::{SimError, Simulation};
-use std::path::PathBuf;
+use fluidbed_sim::case::Case;
+use fluidbed_sim::case_file::{load_case, parse_case, to_toml};
+use fluidbed_sim::output::atomic::{remove_stale_temporaries, write_atomic};
+use fluidbed_sim::run::{RunSummary, SimError, Simulation};
+use std::path::{Path, PathBuf};
+
+/// Case keys a resume may change; every other key is fixed by the checkpoint.
+const RESUMABLE_KEYS: [&str; 2] = ["time.end_s", "output.checkpoint_s"];
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Case file (TOML, ARCHITECTURE.md §4). Keys left out take the paper's values.
-    pub case: PathBuf,
+    /// Case file (TOML, ARCHITECTURE.md §4). Keys left out take the paper's values. Not
+    /// given with --resume (the run keeps its own case).
+    pub case: Option<PathBuf>,
     /// Run directory to write (elements.csv, spheres.csv, bed.csv, particles/*.vtp, run.pvd,
-    /// case.toml). Must be empty or absent unless --force.
+    /// case.toml, checkpoint/). Must be empty or absent unless --force.
     #[arg(long)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
+    /// Continue the run in RUN from its last checkpoint (written every output.checkpoint_s
+    /// of simulated time, default 1 s, and at the end); frames written after it are dropped
+    /// and written again, identically. With `--set time.end_s=T` a finished run is extended.
+    #[arg(long, value_name = "RUN")]
+    pub resume: Option<PathBuf>,
     /// Override a case key, e.g. `--set particles.count=150` or `--set fluid.enabled=false`
-    /// (repeatable; values in SI units).
+    /// (repeatable; values in SI units). With --resume only time.end_s and
+    /// output.checkpoint_s may be set.
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
     /// Worker threads for the DEM (the same count gives identical output). Default 1: on
@@ -33,33 +46,59 @@ pub struct SimulateArgs {
 }
 
 pub fn run(args: &SimulateArgs) -> CliResult {
-    let case = load_case(&args.case, &args.set).map_err(|e| CliError::Input(e.to_string()))?;
     let threads = args.threads.max(1);
-    let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
-    prepare_out_dir(&args.out, args.force)?;
-    let end_ms = (case.time.end_s * 1000.0).round() as u64;
-    let pb = bar(
-        Some(end_ms),
-        "{spinner} simulated {pos} / {len} ms [{bar:30}] {msg} ETA {eta}",
-        args.quiet,
-    );
-    let summary = sim
-        .run_to_dir(&args.out, &to_toml(&case), &mut |p| {
-            pb.set_position((p.time_s * 1000.0).round() as u64);
-            let dp = p
-                .pressure_drop_pa
-                .map_or(String::new(), |d| format!(", Δp {d:.0} Pa"));
-            pb.set_message(format!("bed {:.4} m{dp}", p.bed.height_m));
-        })
-        .map_err(sim_error)?;
-    pb.finish_and_clear();
+    let (dir, case, summary) = match (&args.resume, &args.case) {
+        (Some(_), Some(_)) => {
+            return Err(CliError::Input(
+                "give either CASE --out RUN (a new run) or --resume RUN (the run keeps its case)"
+                    .into(),
+            ))
+        }
+        (Some(run_dir), None) => {
+            if let Some(out) = &args.out {
+                if out != run_dir {
+                    return Err(CliError::Input(format!(
+                        "--resume writes into its own run directory {}; drop --out {}",
+                        run_dir.display(),
+                        out.display()
+                    )));
+                }
+            }
+            resume(run_dir, &args.set, threads, args.quiet)?
+        }
+        (None, Some(case_path)) => {
+            let Some(out) = &args.out else {
+                return Err(CliError::Input(
+                    "--out RUN is required: the run directory to write".into(),
+                ));
+            };
+            let case =
+                load_case(case_path, &args.set).map_err(|e| CliError::Input(e.to_string()))?;
+            prepare_out_dir(out, args.force)?;
+            // case.toml first: from here on a killed run can be resumed.
+            let case_path = out.join("case.toml");
+            write_atomic(&case_path, to_toml(&case).as_bytes())
+                .map_err(|e| CliError::Failed(format!("{}: {e}", case_path.display())))?;
+            let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
+            let summary = with_bar(&case, 0.0, args.quiet, |cb| {
+                sim.run_to_dir(out, &to_toml(&case), cb)
+            })?;
+            (out.clone(), case, summary)
+        }
+        (None, None) => {
+            return Err(CliError::Input(
+                "give a case file (fluidbed simulate CASE.toml --out RUN) or --resume RUN".into(),
+            ))
+        }
+    };
     let us_per_step = summary.wall_s * 1e6 / summary.steps.max(1) as f64;
     println!(
-        "{}: {} {}s, {:.3} s simulated in {:.1} s wall ({us_per_step:.1} µs/step, {threads} threads)",
-        args.out.display(),
+        "{}: {} {}s, {:.3} s simulated ({} steps this call) in {:.1} s wall ({us_per_step:.1} µs/step, {threads} threads)",
+        dir.display(),
         case.particles.count,
         case.particles.shape.name(),
         case.time.end_s,
+        summary.steps,
         summary.wall_s
     );
     println!(
@@ -69,9 +108,90 @@ pub fn run(args: &SimulateArgs) -> CliResult {
     Ok(())
 }
 
+/// Resumes `run_dir`: from its checkpoint, or from the start when it has none yet.
+fn resume(
+    run_dir: &Path,
+    sets: &[String],
+    threads: usize,
+    quiet: bool,
+) -> Result<(PathBuf, Case, RunSummary), CliError> {
+    for s in sets {
+        let key = s.split('=').next().unwrap_or("").trim();
+        if !RESUMABLE_KEYS.contains(&key) {
+            return Err(CliError::Input(format!(
+                "--set {s}: a resumed run keeps its case; only {} may change",
+                RESUMABLE_KEYS.join(" and ")
+            )));
+        }
+    }
+    let case_path = run_dir.join("case.toml");
+    match Simulation::resume_dir(run_dir, threads).map_err(sim_error)? {
+        Some((mut sim, out, done)) => {
+            let source = format!("{} (as checkpointed)", case_path.display());
+            let case = parse_case(&to_toml(&sim.case), &source, sets)
+                .map_err(|e| CliError::Input(e.to_string()))?;
+            sim.case.time.end_s = case.time.end_s;
+            sim.case.output.checkpoint_s = case.output.checkpoint_s;
+            write_atomic(&case_path, to_toml(&sim.case).as_bytes())
+                .map_err(|e| CliError::Failed(format!("{}: {e}", case_path.display())))?;
+            let t0 = sim.dem.time_s;
+            let summary = with_bar(&case, t0, quiet, |cb| {
+                sim.continue_in_dir(run_dir, out, done, cb)
+            })?;
+            Ok((run_dir.to_path_buf(), case, summary))
+        }
+        None => {
+            // Killed before its first checkpoint: only case.toml (and maybe partial tables).
+            if !case_path.exists() {
+                return Err(CliError::Input(format!(
+                    "{}: not a run directory (no case.toml, no checkpoint/state.bin)",
+                    run_dir.display()
+                )));
+            }
+            let case = load_case(&case_path, sets).map_err(|e| CliError::Input(e.to_string()))?;
+            remove_stale_temporaries(run_dir)
+                .map_err(|e| CliError::Failed(format!("{}: {e}", run_dir.display())))?;
+            let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
+            let summary = with_bar(&case, 0.0, quiet, |cb| {
+                sim.run_to_dir(run_dir, &to_toml(&case), cb)
+            })?;
+            Ok((run_dir.to_path_buf(), case, summary))
+        }
+    }
+}
+
+/// Runs `f` with a progress bar in simulated milliseconds from `from_s` to the case's end.
+fn with_bar(
+    case: &Case,
+    from_s: f64,
+    quiet: bool,
+    f: impl FnOnce(&mut dyn FnMut(&fluidbed_sim::run::Progress)) -> Result<RunSummary, SimError>,
+) -> Result<RunSummary, CliError> {
+    let end_ms = (case.time.end_s * 1000.0).round() as u64;
+    let pb = bar(
+        Some(end_ms),
+        "{spinner} simulated {pos} / {len} ms [{bar:30}] {msg} ETA {eta}",
+        quiet,
+    );
+    pb.set_position((from_s * 1000.0).round() as u64);
+    pb.reset_eta();
+    let summary = f(&mut |p| {
+        pb.set_position((p.time_s * 1000.0).round() as u64);
+        let dp = p
+            .pressure_drop_pa
+            .map_or(String::new(), |d| format!(", Δp {d:.0} Pa"));
+        pb.set_message(format!("bed {:.4} m{dp}", p.bed.height_m));
+    })
+    .map_err(sim_error)?;
+    pb.finish_and_clear();
+    Ok(summary)
+}
+
 fn sim_error(e: SimError) -> CliError {
     match e {
-        SimError::Insertion { .. } | SimError::Unsupported(_) => CliError::Input(e.to_string()),
+        SimError::Insertion { .. } | SimError::Unsupported(_) | SimError::Checkpoint(_) => {
+            CliError::Input(e.to_string())
+        }
         SimError::BlowUp { .. } | SimError::Io(_) => CliError::Failed(e.to_string()),
     }
 }

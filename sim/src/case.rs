@@ -181,6 +181,9 @@ pub struct Time {
     pub end_s: f64,
     /// Interval between outputs (s).
     pub output_interval_s: f64,
+    /// Refuse a `dem_dt_s` above a tenth of the Hertz contact time (true). `false` lets a
+    /// stability study run a larger step; the blow-up guard still stops a failing run.
+    pub check_time_step: bool,
 }
 
 impl Default for Time {
@@ -191,6 +194,7 @@ impl Default for Time {
             settle_s: 1.0,
             end_s: 201.0,
             output_interval_s: 0.01,
+            check_time_step: true,
         }
     }
 }

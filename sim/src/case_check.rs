@@ -114,11 +114,11 @@ pub fn check(c: &Case) -> Result<(), (String, String)> {
     );
     let v_impact = (2.0 * 9.81 * c.insert_z_max()).sqrt().max(1.0);
     let t_hertz = mat.hertz_time(0.5 * tpl.radius_m, 0.5 * tpl.mass_kg, v_impact);
-    if c.time.dem_dt_s > 0.1 * t_hertz {
+    if c.time.check_time_step && c.time.dem_dt_s > 0.1 * t_hertz {
         return err(
             "time.dem_dt_s",
             format!(
-                "{:.3e} s is larger than a tenth of the Hertz contact time ({:.3e} s at {:.2} m/s impacts): use ≤ {:.2e} s",
+                "{:.3e} s is larger than a tenth of the Hertz contact time ({:.3e} s at {:.2} m/s impacts): use ≤ {:.2e} s (or time.check_time_step = false for a stability study)",
                 c.time.dem_dt_s,
                 t_hertz,
                 v_impact,

@@ -12,13 +12,14 @@
 use crate::case::Case;
 use crate::cfd::flow::{Flow, FlowParams};
 use crate::cfd::grid::PipeGrid;
+use crate::cfd::pressure::SolveStats;
 use crate::cfd::voidfraction::{BigParticle, VoidFraction};
 use crate::dem::DemState;
 use crate::drag::{dallavalle_cd, di_felice_chi};
 use nalgebra::Vector3;
 
 /// The fluid and what it exchanges with the DEM.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Coupling {
     pub flow: Flow,
     pub void_fraction: VoidFraction,
@@ -30,6 +31,8 @@ pub struct Coupling {
     u_fluid: Vec<Vector3<f64>>,
     /// Buoyancy + pressure-gradient force per sphere (N).
     static_force: Vec<Vector3<f64>>,
+    /// Statistics of the latest pressure solve (the blow-up guard reads them).
+    pub last_solve: Option<SolveStats>,
 }
 
 impl Coupling {
@@ -58,6 +61,7 @@ impl Coupling {
             beta: Vec::new(),
             u_fluid: Vec::new(),
             static_force: Vec::new(),
+            last_solve: None,
         }
     }
 
@@ -131,7 +135,7 @@ impl Coupling {
         self.flow
             .set_particles(self.void_fraction.eps.clone(), ksl, us);
         self.flow.set_inlet_mean_velocity(u_inlet);
-        self.flow.step();
+        self.last_solve = Some(self.flow.step());
         self.apply_forces(dem);
     }
 

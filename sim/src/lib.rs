@@ -7,6 +7,7 @@ pub mod case;
 pub mod case_check;
 pub mod case_file;
 pub mod cfd;
+pub mod checkpoint;
 pub mod coupling;
 pub mod dem;
 pub mod drag;

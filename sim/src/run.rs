@@ -3,6 +3,7 @@
 
 use crate::bed::{measure_bed, BedMeasure};
 use crate::case::Case;
+use crate::checkpoint;
 use crate::coupling::Coupling;
 use crate::dem::clump::ClumpTemplate;
 use crate::dem::contact::ContactMaterial;
@@ -22,12 +23,18 @@ pub enum SimError {
     Insertion { placed: usize, count: usize },
     /// The case needs a part of the solver this build does not have.
     Unsupported(String),
-    /// The state became unphysical (NaN, overlap, element outside the pipe).
+    /// The state became unphysical (NaN, overlap, element outside the pipe, diverging
+    /// pressure solve).
     BlowUp {
         time_s: f64,
-        element: usize,
+        /// The element at fault, when one is.
+        element: Option<usize>,
         cause: String,
+        /// Time of the last good checkpoint, kept in RUN/checkpoint.
+        last_checkpoint_s: Option<f64>,
     },
+    /// A checkpoint that cannot be read or does not fit the run directory.
+    Checkpoint(String),
     /// Writing the run directory failed.
     Io(std::io::Error),
 }
@@ -40,9 +47,23 @@ impl fmt::Display for SimError {
                 "could place only {placed} of {count} elements without overlap in the insertion region: enlarge particles.insert_z_max_m or lower particles.count"
             ),
             SimError::Unsupported(m) => f.write_str(m),
-            SimError::BlowUp { time_s, element, cause } => {
-                write!(f, "simulation blew up at t = {time_s:.6} s, element {element}: {cause}")
+            SimError::BlowUp {
+                time_s,
+                element,
+                cause,
+                last_checkpoint_s,
+            } => {
+                write!(f, "simulation blew up at t = {time_s:.6} s")?;
+                if let Some(e) = element {
+                    write!(f, ", element {e}")?;
+                }
+                write!(f, ": {cause}")?;
+                if let Some(t) = last_checkpoint_s {
+                    write!(f, " (the last good checkpoint, t = {t:.6} s, is kept in RUN/checkpoint)")?;
+                }
+                Ok(())
             }
+            SimError::Checkpoint(m) => f.write_str(m),
             SimError::Io(e) => write!(f, "writing the run failed: {e}"),
         }
     }
@@ -87,7 +108,7 @@ pub fn dem_params(case: &Case, threads: usize) -> DemParams {
 }
 
 /// A running simulation.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
     pub case: Case,
     pub dem: DemState,
@@ -199,8 +220,9 @@ impl Simulation {
         let len = self.case.pipe.length_m;
         let blow = |k: usize, cause: String| SimError::BlowUp {
             time_s: self.dem.time_s,
-            element: s.body[k] as usize,
+            element: Some(s.body[k] as usize),
             cause,
+            last_checkpoint_s: None,
         };
         for k in 0..s.pos.len() {
             let p = s.pos[k];
@@ -222,47 +244,129 @@ impl Simulation {
                 ));
             }
         }
-        let ov = self.dem.max_relative_overlap();
+        let (ov, element) = self.dem.max_relative_overlap();
         if ov > 0.05 {
             return Err(SimError::BlowUp {
                 time_s: self.dem.time_s,
-                element: 0,
+                element: Some(element),
                 cause: format!(
                     "overlap of {:.1} % of a diameter (limit 5 %): time step too large?",
                     100.0 * ov
                 ),
+                last_checkpoint_s: None,
             });
+        }
+        if let Some(st) = self.fluid.as_ref().and_then(|f| f.last_solve) {
+            // Converged solves end at the tolerance; a residual far above it is divergence.
+            let limit = (1e3 * self.case.cfd.pressure_tolerance).max(1e-3);
+            if st.relative_residual.is_nan() || st.relative_residual > limit {
+                return Err(SimError::BlowUp {
+                    time_s: self.dem.time_s,
+                    element: None,
+                    cause: format!(
+                        "the pressure solve diverged (relative residual {:.2e} after {} iterations, limit {limit:.0e})",
+                        st.relative_residual, st.iterations
+                    ),
+                    last_checkpoint_s: None,
+                });
+            }
         }
         Ok(())
     }
 
     /// Runs to `time.end_s`, writing outputs into `dir` (which must exist) every
-    /// `time.output_interval_s`; `progress` is called after each output.
+    /// `time.output_interval_s` and a checkpoint every `output.checkpoint_s`; `progress` is
+    /// called after each output.
     pub fn run_to_dir(
         &mut self,
         dir: &Path,
         case_toml: &str,
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<RunSummary, SimError> {
+        let c = &self.case;
+        let mut out = RunWriter::create(dir, case_toml, c.output.vtk, c.output.spheres_csv)?;
+        let bed = self.bed();
+        out.write_frame(
+            &self.dem,
+            c.particles.shape.name(),
+            &bed,
+            self.pressure_drop_pa(),
+        )?;
+        checkpoint::save(dir, self, 0, &out.state()?)?;
+        self.continue_in_dir(dir, out, 0, progress)
+    }
+
+    /// Reopens a run directory at its last checkpoint: the simulation, its writer and the
+    /// steps done. `Ok(None)` when the run has no checkpoint yet (start it again).
+    /// `threads` replaces the thread count (the same count gives identical output).
+    pub fn resume_dir(
+        dir: &Path,
+        threads: usize,
+    ) -> Result<Option<(Simulation, RunWriter, u64)>, SimError> {
+        let Some(ck) = checkpoint::load(dir).map_err(SimError::Checkpoint)? else {
+            return Ok(None);
+        };
+        let mut sim = ck.sim;
+        sim.dem.set_threads(threads);
+        let out = RunWriter::resume(dir, &ck.writer, sim.case.output.vtk).map_err(|e| {
+            SimError::Checkpoint(format!(
+                "{}: cannot reopen the run tables: {e}",
+                dir.display()
+            ))
+        })?;
+        Ok(Some((sim, out, ck.done_steps)))
+    }
+
+    /// Goes on from `done` steps with the tables of `out`, to `time.end_s`.
+    pub fn continue_in_dir(
+        &mut self,
+        dir: &Path,
+        mut out: RunWriter,
+        mut done: u64,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<RunSummary, SimError> {
         let start = Instant::now();
+        let first = done;
         let c = &self.case;
         let dt = c.time.dem_dt_s;
         let total = (c.time.end_s / dt).round() as u64;
         let every = ((c.time.output_interval_s / dt).round() as u64).max(1);
+        // 0 = a checkpoint only at the end.
+        let ck_every = if c.output.checkpoint_s > 0.0 {
+            ((c.output.checkpoint_s / dt).round() as u64).max(1)
+        } else {
+            u64::MAX
+        };
         let kind = c.particles.shape.name();
         let end_s = c.time.end_s;
-        let mut out = RunWriter::create(dir, case_toml, c.output.vtk, c.output.spheres_csv)?;
+        let mut last_ck = (done, self.dem.time_s);
         let mut bed = self.bed();
-        out.write_frame(&self.dem, kind, &bed, self.pressure_drop_pa())?;
-        let mut done = 0;
         while done < total {
-            let n = every.min(total - done);
+            // Outputs stay on the grid of multiples of `every`, also after a resume.
+            let n = (every - done % every).min(total - done);
             self.advance(n);
             done += n;
-            self.check_health()?;
+            self.check_health().map_err(|e| match e {
+                SimError::BlowUp {
+                    time_s,
+                    element,
+                    cause,
+                    ..
+                } => SimError::BlowUp {
+                    time_s,
+                    element,
+                    cause,
+                    last_checkpoint_s: Some(last_ck.1),
+                },
+                other => other,
+            })?;
             bed = self.bed();
             let dp = self.pressure_drop_pa();
             out.write_frame(&self.dem, kind, &bed, dp)?;
+            if done - last_ck.0 >= ck_every {
+                checkpoint::save(dir, self, done, &out.state()?)?;
+                last_ck = (done, self.dem.time_s);
+            }
             progress(&Progress {
                 time_s: self.dem.time_s,
                 end_s,
@@ -271,10 +375,13 @@ impl Simulation {
                 wall_s: start.elapsed().as_secs_f64(),
             });
         }
+        if last_ck.0 != done {
+            checkpoint::save(dir, self, done, &out.state()?)?;
+        }
         out.finish()?;
         Ok(RunSummary {
             bed,
-            steps: done,
+            steps: done - first,
             wall_s: start.elapsed().as_secs_f64(),
         })
     }

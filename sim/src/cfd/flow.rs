@@ -18,7 +18,7 @@ use super::pressure::{PressureOperator, SolveStats};
 const NONE: u32 = u32::MAX;
 
 /// Fluid parameters.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct FlowParams {
     /// Density (kg/m³).
     pub density: f64,
@@ -33,7 +33,7 @@ pub struct FlowParams {
 }
 
 /// State of the flow.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Flow {
     pub grid: PipeGrid,
     pub params: FlowParams,

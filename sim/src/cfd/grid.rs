@@ -3,7 +3,7 @@
 //! layer by axial layer, so a layer is a contiguous range.
 
 /// The grid and its fluid cells.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PipeGrid {
     /// Cells across the diameter (x and y).
     pub n_across: usize,

@@ -16,7 +16,7 @@ const NONE: u32 = u32::MAX;
 
 /// The discrete operator A p = Σ_faces D_f (p_c − p_nb) / dx² (+ the outlet term), which is
 /// symmetric positive definite: −∇·(D∇p) with Dirichlet at the outlet.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PressureOperator {
     /// +x, +y, +z neighbour of each cell (NONE at the wall / outlet).
     up: Vec<[u32; 3]>,
@@ -29,7 +29,7 @@ pub struct PressureOperator {
 }
 
 /// Galerkin coarse operator on axial layers: A_c = R A Rᵀ with R summing a layer.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct LayerCoarse {
     per_layer: usize,
     /// A_c[k][k].
@@ -64,7 +64,7 @@ impl LayerCoarse {
 }
 
 /// Outcome of a solve.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolveStats {
     pub iterations: usize,
     /// ‖b − A p‖ / ‖b‖ at the end.

@@ -7,7 +7,7 @@ use super::grid::PipeGrid;
 use nalgebra::Vector3;
 
 /// Parameters of the big-particle model. `Default` is CFDEM's documented example.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BigParticle {
     /// Search radius factor: r_s = r · porosity^(1/3). CFDEM example: 5.
     pub porosity: f64,
@@ -25,7 +25,7 @@ impl Default for BigParticle {
 }
 
 /// The void-fraction field and, per sphere, the cells it was spread over.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct VoidFraction {
     /// ε per fluid cell.
     pub eps: Vec<f64>,

@@ -6,7 +6,7 @@ use crate::case::Shape;
 use nalgebra::{Matrix3, Vector3};
 
 /// A rigid element's geometry and mass properties, in its principal body frame.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ClumpTemplate {
     pub shape: Shape,
     /// Sphere centres relative to the centre of mass, body frame (m).

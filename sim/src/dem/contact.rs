@@ -5,7 +5,7 @@
 use nalgebra::Vector3;
 
 /// Material constants of one kind of contact (particle–particle or particle–wall).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactMaterial {
     /// Effective Young's modulus Y* = 1 / [(1−ν_i²)/E_i + (1−ν_j²)/E_j] (Pa).
     pub y_eff_pa: f64,

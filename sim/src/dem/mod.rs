@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex};
 use walls::{PipeWalls, Wall, WALLS};
 
 /// Parameters of the DEM. `Default` is the paper's aluminium beads in the 25.4 mm pipe.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DemParams {
     /// Time step (s). Paper: 1e-6.
     pub dt_s: f64,
@@ -58,7 +58,7 @@ impl Default for DemParams {
 }
 
 /// Rigid bodies (one per element).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bodies {
     /// Index into [`DemState::templates`].
     pub template: Vec<u16>,
@@ -81,7 +81,7 @@ pub struct Bodies {
 }
 
 /// Spheres (the constituents of the bodies).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Spheres {
     /// Owning body.
     pub body: Vec<u32>,
@@ -106,7 +106,7 @@ pub struct Spheres {
 }
 
 /// The whole DEM state.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DemState {
     pub params: DemParams,
     pub templates: Vec<ClumpTemplate>,
@@ -120,9 +120,11 @@ pub struct DemState {
     /// Time and step count when the time step was last set (time = origin + steps × dt).
     pub time_origin_s: f64,
     pub steps_origin: u64,
-    /// Per-thread force-loop buffers (reused every step).
+    /// Per-thread force-loop buffers (reused every step; hold nothing between steps).
+    #[serde(skip)]
     scratch: Vec<ForceScratch>,
-    /// Worker threads when `params.threads > 1`.
+    /// Worker threads when `params.threads > 1` (started again after a resume).
+    #[serde(skip)]
     team: Option<Arc<SpinTeam>>,
 }
 
@@ -142,6 +144,15 @@ impl DemState {
             scratch: Vec::new(),
             team: None,
         }
+    }
+
+    /// Sets the worker thread count (a team of a different size is started when needed).
+    pub fn set_threads(&mut self, threads: usize) {
+        let threads = threads.max(1);
+        if threads != self.params.threads {
+            self.team = None;
+        }
+        self.params.threads = threads;
     }
 
     /// Registers a clump template; returns its index.
@@ -462,19 +473,23 @@ impl DemState {
     }
 
     /// Largest overlap between spheres of different bodies, relative to the smaller diameter.
-    pub fn max_relative_overlap(&self) -> f64 {
+    /// Largest overlap between listed sphere pairs as a fraction of the smaller diameter,
+    /// with the element (body) of the first sphere of that pair.
+    pub fn max_relative_overlap(&self) -> (f64, usize) {
         let s = &self.spheres;
         let nl = &self.neighbors;
-        let mut worst: f64 = 0.0;
+        let (mut worst, mut element) = (0.0f64, 0usize);
         for i in 0..s.pos.len() {
             for k in nl.start[i]..nl.start[i + 1] {
                 let j = nl.partner[k] as usize;
                 let d = (s.pos[j] - s.pos[i]).norm();
-                let ov = s.radius[i] + s.radius[j] - d;
-                worst = worst.max(ov / (2.0 * s.radius[i].min(s.radius[j])));
+                let ov = (s.radius[i] + s.radius[j] - d) / (2.0 * s.radius[i].min(s.radius[j]));
+                if ov > worst {
+                    (worst, element) = (ov, s.body[i] as usize);
+                }
             }
         }
-        worst
+        (worst, element)
     }
 }
 

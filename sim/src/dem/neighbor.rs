@@ -5,7 +5,7 @@
 use nalgebra::Vector3;
 
 /// Half neighbour list in CSR form, with per-pair shear history.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct NeighborList {
     /// Skin distance (m).
     pub skin_m: f64,

@@ -15,7 +15,7 @@ pub enum Wall {
 pub const WALLS: usize = 3;
 
 /// The pipe's walls.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct PipeWalls {
     /// Inner radius (m).
     pub radius_m: f64,

@@ -9,9 +9,9 @@ pub mod vtk;
 
 use crate::bed::BedMeasure;
 use crate::dem::DemState;
-use atomic::write_atomic;
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use atomic::{remove_stale_temporaries, write_atomic};
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use vtk::{pvd_document, vtp_document, VtpSphere};
 
@@ -20,6 +20,20 @@ pub const ELEMENTS_HEADER: &str =
 pub const SPHERES_HEADER: &str = "frame,time_s,element,sphere,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s";
 pub const BED_HEADER: &str =
     "time_s,bed_height_m,packing_fraction,pressure_drop_pa,bulk_packing_fraction,kinetic_energy_j";
+
+/// Where a [`RunWriter`] stands: what a checkpoint needs to reopen the tables at the same
+/// byte and go on as if never stopped.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WriterState {
+    /// Next frame number.
+    pub frame: u64,
+    /// Bytes written to elements.csv, spheres.csv (when written) and bed.csv.
+    pub elements_bytes: u64,
+    pub spheres_bytes: Option<u64>,
+    pub bed_bytes: u64,
+    /// run.pvd entries (time, relative path).
+    pub pvd: Vec<(f64, String)>,
+}
 
 /// Writes one run directory.
 pub struct RunWriter {
@@ -61,6 +75,76 @@ impl RunWriter {
             bed: open("bed.csv", BED_HEADER)?,
             pvd: Vec::new(),
             frame: 0,
+        })
+    }
+
+    /// Reopens the tables of `dir` where `state` left them: each table (NAME.part, or NAME of
+    /// a finished run, which goes back to NAME.part) is cut to the recorded length, dropping
+    /// frames written after the checkpoint.
+    pub fn resume(dir: &Path, state: &WriterState, vtk: bool) -> std::io::Result<Self> {
+        let reopen = |name: &str, bytes: u64| -> std::io::Result<BufWriter<File>> {
+            let part = dir.join(format!("{name}.part"));
+            let done = dir.join(name);
+            if !part.exists() && done.exists() {
+                std::fs::rename(&done, &part)?;
+            }
+            let mut f = OpenOptions::new()
+                .write(true)
+                .open(&part)
+                .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", part.display())))?;
+            let len = f.metadata()?.len();
+            if len < bytes {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!(
+                        "{} has {len} bytes but the checkpoint expects at least {bytes}",
+                        part.display()
+                    ),
+                ));
+            }
+            f.set_len(bytes)?;
+            f.seek(SeekFrom::End(0))?;
+            Ok(BufWriter::new(f))
+        };
+        for d in [
+            dir.to_path_buf(),
+            dir.join("checkpoint"),
+            dir.join("particles"),
+        ] {
+            remove_stale_temporaries(&d)?;
+        }
+        if vtk {
+            std::fs::create_dir_all(dir.join("particles"))?;
+        }
+        Ok(RunWriter {
+            dir: dir.to_path_buf(),
+            vtk,
+            elements: reopen("elements.csv", state.elements_bytes)?,
+            spheres: match state.spheres_bytes {
+                Some(b) => Some(reopen("spheres.csv", b)?),
+                None => None,
+            },
+            bed: reopen("bed.csv", state.bed_bytes)?,
+            pvd: state.pvd.clone(),
+            frame: state.frame,
+        })
+    }
+
+    /// Flushes the tables and reports where they stand.
+    pub fn state(&mut self) -> std::io::Result<WriterState> {
+        let bytes = |w: &mut BufWriter<File>| -> std::io::Result<u64> {
+            w.flush()?;
+            w.get_mut().stream_position()
+        };
+        Ok(WriterState {
+            frame: self.frame,
+            elements_bytes: bytes(&mut self.elements)?,
+            spheres_bytes: match self.spheres.as_mut() {
+                Some(w) => Some(bytes(w)?),
+                None => None,
+            },
+            bed_bytes: bytes(&mut self.bed)?,
+            pvd: self.pvd.clone(),
         })
     }
 
