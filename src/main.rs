@@ -7,8 +7,10 @@ mod compare;
 mod demo;
 mod error;
 mod outdir;
+mod paper_cases;
 mod progress;
 mod render;
+mod reproduce;
 mod simulate;
 mod theta;
 mod track;
@@ -44,6 +46,9 @@ enum Command {
     /// Bed waves from the solids fraction φ(z, t) of a run or a phi.csv: bed height H, c_up,
     /// c_down, plugs and λ, top frequency (Table 3), and the spatio-temporal φ diagram.
     Waves(waves::WavesArgs),
+    /// The paper's case matrix (Tables 1, 3, 4): run each case (resumable), analyse it and
+    /// print ours beside the paper's Num and Exp; --slurm writes a job array, --collect gathers.
+    Reproduce(reproduce::ReproduceArgs),
     /// Two θ analyses side by side on identical axes and colour scale, with the difference.
     Compare(compare::CompareArgs),
     /// The main job on the embedded default case: simulate → render → track → θ (tracked and
@@ -61,6 +66,7 @@ fn dispatch(command: &Command) -> error::CliResult {
         Command::Track(a) => track::run(a),
         Command::Theta(a) => theta::run(a),
         Command::Waves(a) => waves::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),
     }

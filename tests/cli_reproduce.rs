@@ -1,0 +1,130 @@
+//! `fluidbed reproduce`: the quick matrix runs, prints Tables 1 and 3 beside the paper and
+//! writes table.csv; a second call resumes (finished cases are only analysed again);
+//! `--slurm` writes a job array over the plan; `--collect` gathers; bad input exits 2.
+
+use std::process::Command;
+
+fn fluidbed() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fluidbed"))
+}
+
+#[test]
+fn quick_reproduce_prints_the_side_by_side_tables_and_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("repro");
+    let out = fluidbed()
+        .args(["reproduce", "--quick", "--jobs", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for needle in [
+        "Table 1",
+        "Table 3",
+        "vs num",
+        "duo150_u0.137",
+        "trio100_u0.137",
+        "H/D",
+    ] {
+        assert!(stdout.contains(needle), "missing {needle}:\n{stdout}");
+    }
+    let table = std::fs::read_to_string(dir.join("table.csv")).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "table,case,quantity,ours,paper_num,paper_exp,rel_err_vs_num,rel_err_vs_exp"
+    );
+    // Per case: 2 Table 1 rows and 5 Table 3 rows, with the paper's values filled in.
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 14, "{table}");
+    let h = rows
+        .iter()
+        .find(|r| r[1] == "duo150_u0.137" && r[2] == "H/D")
+        .unwrap();
+    assert_eq!(h[4], "4.9"); // paper Num, Table 3
+    assert_eq!(h[5], "4.4"); // paper Exp
+    let ours: f64 = h[3].parse().unwrap();
+    assert!(ours > 1.0 && ours < 30.0, "H/D = {ours}");
+    // Metrics per case, then a resume of the finished runs: no new steps, same table.
+    for c in ["duo150_u0.137", "trio100_u0.137"] {
+        assert!(dir.join("cases").join(c).join("metrics.toml").is_file());
+    }
+    let again = fluidbed()
+        .args(["reproduce", "--quick", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("table.csv")).unwrap(),
+        table
+    );
+    let collected = fluidbed()
+        .args(["reproduce", "--collect"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(collected.status.success());
+    assert!(String::from_utf8_lossy(&collected.stdout).contains("Table 3"));
+}
+
+#[test]
+fn slurm_writes_a_job_array_over_the_plan() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let out = fluidbed()
+        .args(["reproduce", "--quick", "--slurm"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let script = std::fs::read_to_string(dir.join("reproduce.sbatch")).unwrap();
+    assert!(script.starts_with("#!/bin/bash\n"));
+    assert!(script.contains("#SBATCH --array=0-1\n"), "{script}");
+    assert!(script.contains("--only \"${CASES[$SLURM_ARRAY_TASK_ID]}\""));
+    assert!(
+        script.contains("CASES=('duo150_u0.137' 'trio100_u0.137')"),
+        "{script}"
+    );
+    let plan = std::fs::read_to_string(dir.join("plan.toml")).unwrap();
+    assert!(plan.contains("time.end_s=0.8"), "{plan}");
+}
+
+#[test]
+fn bad_reproduce_input_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fails = |args: &[&str], needle: &str| {
+        let out = fluidbed().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    };
+    let d = tmp.path().join("r");
+    let d = d.to_str().unwrap();
+    fails(
+        &["reproduce", "--out", d, "--cases", "duo999_u9"],
+        "neither an embedded paper case",
+    );
+    fails(
+        &["reproduce", "--out", d, "--set", "particles.cuont=3"],
+        "did you mean",
+    );
+    fails(
+        &[
+            "reproduce",
+            "--collect",
+            tmp.path().join("none").to_str().unwrap(),
+        ],
+        "plan.toml",
+    );
+    fails(&["reproduce"], "--out DIR is required");
+}
