@@ -5,12 +5,52 @@
 use crate::error::{CliError, CliResult};
 use clap::Args;
 use fluidbed_tracking::diagram::{draw, register_fonts, DiagramScale};
+use fluidbed_tracking::report::{Report, Table, REPORT_FILE};
 use fluidbed_tracking::theta::{
     frame_interval, mean_db_profile, read_theta_csv, theta_db, ThetaRow,
 };
 use plotters::prelude::*;
 use std::fmt::Write;
 use std::path::PathBuf;
+
+/// report.html beside the figure: the figure and the table.
+fn write_report(a: &CompareArgs, labels: &[String; 2], table: &str) -> Result<PathBuf, CliError> {
+    let name = |p: &std::path::Path| {
+        p.file_name()
+            .map_or(String::new(), |f| f.to_string_lossy().to_string())
+    };
+    let command = format!(
+        "fluidbed compare {} {} --out {} --labels {},{} --tube-diameter-mm {}",
+        a.a.display(),
+        a.b.display(),
+        a.out.display(),
+        labels[0],
+        labels[1],
+        a.tube_diameter_mm
+    );
+    let mut r = Report::new(
+        &format!("θ comparison: {} and {}", labels[0], labels[1]),
+        &command,
+        env!("CARGO_PKG_VERSION"),
+    );
+    r.section("10 log θ diagrams on one scale")
+        .paragraph(&format!(
+            "First: {} ({}). Second: {} ({}). Time from each record's start; axial position in tube diameters from the inlet.",
+            labels[0],
+            a.a.display(),
+            labels[1],
+            a.b.display()
+        ))
+        .figure(&name(&a.out), "both diagrams, time-averaged profiles and their difference");
+    let t = Table::from_csv("time-averaged 10 log θ (dB)", table).map_err(CliError::Failed)?;
+    r.section("Numbers").table(t);
+    let page = match a.out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.join(REPORT_FILE),
+        _ => PathBuf::from(REPORT_FILE),
+    };
+    r.write(&page).map_err(CliError::Failed)?;
+    Ok(page)
+}
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
@@ -224,6 +264,12 @@ pub fn run(a: &CompareArgs) -> CliResult {
             f(c[3])
         );
     }
-    println!("wrote {} and {}", a.out.display(), csv.display());
+    let page = write_report(a, &labels, &table)?;
+    println!(
+        "wrote {}, {} and {}",
+        a.out.display(),
+        csv.display(),
+        page.display()
+    );
     Ok(())
 }

@@ -5,6 +5,7 @@
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
 use clap::Args;
+use fluidbed_tracking::report::{Report, Table, REPORT_FILE};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -92,15 +93,61 @@ pub fn run(a: &DemoArgs) -> CliResult {
             ]),
         ),
     ];
-    for (i, (what, argv)) in steps.iter().enumerate() {
+    let n_steps = steps.len() + 3;
+    let announce = |i: usize, what: &str| {
         eprintln!(
-            "[{}/{}] {what} ({:.0} s so far)",
-            i + 1,
-            steps.len(),
+            "[{i}/{n_steps}] {what} ({:.0} s so far)",
             start.elapsed().as_secs_f64()
-        );
+        )
+    };
+    for (i, (what, argv)) in steps.iter().enumerate() {
+        announce(i + 1, what);
         crate::run_words(argv)?;
     }
+    // Snapshot montage of the movie over the whole run, about a dozen strips.
+    announce(
+        steps.len() + 1,
+        "montage of the movie and of the run's side projection",
+    );
+    let outputs = fluidbed_tracking::spheres::scan(&a.out.join("run/spheres.csv"))
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let duration_s = match (outputs.first(), outputs.last()) {
+        (Some(f), Some(l)) => l.time_s - f.time_s,
+        _ => 0.0,
+    };
+    let every_s = ((duration_s / 12.0 / 0.05).round() * 0.05).max(0.05);
+    let span_s = every_s * (duration_s / every_s + 1e-9).floor();
+    crate::run_words(&words(&[
+        "montage",
+        &p("movie"),
+        &p("run"),
+        "--look",
+        "projection",
+        "--out",
+        &p("montage.png"),
+        "--every",
+        &format!("{every_s}"),
+        "--span",
+        &format!("{span_s}"),
+        "--axial-max-mm",
+        "76.2",
+        "--strip-height-px",
+        "420",
+        "--labels",
+        "rendered high-speed movie,side projection of the simulated spheres",
+        "--quiet",
+    ]))?;
+    announce(steps.len() + 2, "trajectories");
+    crate::run_words(&words(&[
+        "trajectories",
+        &p("run"),
+        "--out",
+        &p("trajectories.png"),
+        "--elements",
+        "6",
+    ]))?;
+    announce(steps.len() + 3, "report.html");
+    write_report(a, every_s)?;
     println!(
         "\ndemo finished in {:.0} s; made in {}:",
         start.elapsed().as_secs_f64(),
@@ -126,10 +173,60 @@ pub fn run(a: &DemoArgs) -> CliResult {
             "compare.png",
             "both on one scale, with profiles and difference (table: compare.csv)",
         ),
+        (
+            "montage.png",
+            "snapshot strips of the movie and the simulation",
+        ),
+        ("trajectories.png", "centroid paths of 6 elements"),
+        ("report.html", "all of it on one page"),
     ] {
         println!("  {:<28} {what}", f);
     }
     Ok(())
+}
+
+/// DIR/report.html: the figures and tables of the demo on one page.
+fn write_report(a: &DemoArgs, every_s: f64) -> CliResult {
+    let mut command = format!("fluidbed demo --out {}", a.out.display());
+    for s in &a.set {
+        command += &format!(" --set {s}");
+    }
+    let mut r = Report::new(
+        "fluidbed demo: the default case end to end",
+        &command,
+        env!("CARGO_PKG_VERSION"),
+    );
+    r.section("The case").paragraph(
+        "60 duos of the paper's aluminium beads (4.8 mm) in a 0.15 m pipe of water (D = 25.4 mm) \
+         at U = 0.16 m/s, CFD-DEM with a coarse fluid grid (case.toml). The paper has no run of \
+         this small case; the paper's cases are in `fluidbed reproduce`.",
+    );
+    let mut t = Table::new("settings (case.toml; --set overrides)", &["key", "value"]);
+    t.row(vec!["particles".into(), "60 duos, Al, d = 4.8 mm".into()]);
+    for s in &a.set {
+        let (k, v) = s.split_once('=').unwrap_or((s.as_str(), ""));
+        t.row(vec![k.into(), v.into()]);
+    }
+    r.section("Snapshots").figure(
+        "montage.png",
+        &format!(
+            "tube strips every {every_s} s: top, the rendered high-speed movie; bottom, the simulated spheres projected (axial position in D from the distributor)"
+        ),
+    );
+    r.section("Trajectories").figure(
+        "trajectories.png",
+        "centroid paths of 6 elements, one colour each",
+    );
+    let cmp = std::fs::read_to_string(a.out.join("compare.csv"))
+        .map_err(|e| CliError::Failed(format!("{}: {e}", a.out.join("compare.csv").display())))?;
+    r.section("Granular temperature θ of wall particles (Eq. 3)")
+        .paragraph("Tracked from the rendered movie against straight from the simulation's wall layer, on one scale.")
+        .figure("compare.png", "10 log θ: tracked (top), direct (middle), profiles and difference (bottom)")
+        .figure("analysis_tracked/theta.png", "10 log θ from the tracks")
+        .figure("analysis_direct/theta.png", "10 log θ straight from the simulation")
+        .table(Table::from_csv("time-averaged 10 log θ (dB), compare.csv", &cmp).map_err(CliError::Failed)?);
+    r.sections[0].tables.push(t);
+    r.write(&a.out.join(REPORT_FILE)).map_err(CliError::Failed)
 }
 
 fn words(w: &[&str]) -> Vec<String> {

@@ -6,12 +6,16 @@ mod camera;
 mod compare;
 mod demo;
 mod error;
+mod figure_input;
+mod montage;
+mod movie;
 mod outdir;
 mod progress;
 mod render;
 mod simulate;
 mod theta;
 mod track;
+mod trajectories;
 
 use clap::{Parser, Subcommand};
 
@@ -45,6 +49,12 @@ enum Command {
     /// The main job on the embedded default case: simulate → render → track → θ (tracked and
     /// direct from the simulation) → compare; prints what it made and where.
     Demo(demo::DemoArgs),
+    /// Snapshot montage: tube strips every --every s over --span s, one panel per input.
+    Montage(montage::MontageArgs),
+    /// Centroid trajectories of chosen elements (or tracks), one colour each.
+    Trajectories(trajectories::TrajectoriesArgs),
+    /// A playable movie (MP4/AVI) of a run or movie at --speed × real time, with track overlays.
+    Movie(movie::MovieArgs),
 }
 
 /// Runs one subcommand.
@@ -58,6 +68,9 @@ fn dispatch(command: &Command) -> error::CliResult {
         Command::Theta(a) => theta::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Montage(a) => montage::run(a),
+        Command::Trajectories(a) => trajectories::run(a),
+        Command::Movie(a) => movie::run(a),
     }
 }
 

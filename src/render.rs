@@ -85,7 +85,7 @@ pub struct RenderArgs {
 }
 
 /// The `spheres.csv` of a run argument.
-fn spheres_csv(run: &Path) -> Result<PathBuf, CliError> {
+pub(crate) fn spheres_csv(run: &Path) -> Result<PathBuf, CliError> {
     if run.is_dir() {
         let p = run.join("spheres.csv");
         if !p.is_file() {
@@ -106,7 +106,7 @@ fn spheres_csv(run: &Path) -> Result<PathBuf, CliError> {
 }
 
 /// A camera preset name or a camera.toml path.
-fn camera(arg: &str) -> Result<Camera, CliError> {
+pub(crate) fn camera(arg: &str) -> Result<Camera, CliError> {
     if let Some(c) = Camera::preset(arg) {
         return Ok(c);
     }

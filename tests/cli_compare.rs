@@ -1,5 +1,7 @@
 //! `fluidbed compare`: two analyses on one scale; the table holds their difference.
 
+mod common;
+
 use std::fmt::Write;
 use std::process::Command;
 
@@ -62,6 +64,14 @@ fn compare_draws_both_and_tabulates_the_difference() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let img = image::open(&fig).unwrap();
     assert_eq!((img.width(), img.height()), (1000, 1100));
+    // report.html beside the figure: the figure, the table, the command.
+    let page = tmp.path().join("report.html");
+    assert_eq!(
+        common::report_references(&page),
+        vec!["cmp.png".to_string()]
+    );
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<td>mean_10logtheta_db</td>") && html.contains("fluidbed compare"));
     // θ ratio 4 → 10 log 4 = 6.02 dB everywhere (tolerance 1e-6 dB).
     let table = std::fs::read_to_string(tmp.path().join("cmp.csv")).unwrap();
     let mean = table

@@ -1,5 +1,7 @@
 //! `fluidbed demo` runs the whole chain (shortened here) and makes every artefact it lists.
 
+mod common;
+
 use std::process::Command;
 
 #[test]
@@ -33,8 +35,16 @@ fn demo_makes_every_artefact() {
         "analysis_direct/theta.csv",
         "compare.png",
         "compare.csv",
+        "montage.png",
+        "trajectories.png",
+        "report.html",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // The report shows the figures, and references only files that exist.
+    let refs = common::report_references(&out.join("report.html"));
+    for f in ["montage.png", "trajectories.png", "compare.png"] {
+        assert!(refs.iter().any(|r| r == f), "{refs:?}");
     }
     // The fluid ran: bed.csv carries a pressure drop.
     let bed = std::fs::read_to_string(out.join("run/bed.csv")).unwrap();

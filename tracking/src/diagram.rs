@@ -18,6 +18,36 @@ pub fn register_fonts() {
     });
 }
 
+/// Draws a `size` (px) PNG figure with `draw` and writes it to `out` atomically (temporary
+/// file in the same directory, then rename), readable by all like the other results.
+pub fn draw_png_atomic<T>(
+    out: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<T, String>,
+) -> Result<T, String> {
+    register_fonts();
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let fail = |e: &dyn std::fmt::Display| format!("{}: {e}", out.display());
+    let tmp = tempfile::Builder::new()
+        .prefix(".fluidbed-fig-")
+        .suffix(".png")
+        .tempfile_in(dir)
+        .map_err(|e| fail(&e))?;
+    crate::truth::world_readable(tmp.as_file()).map_err(|e| fail(&e))?;
+    let result = {
+        let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let r = draw(&root)?;
+        root.present().map_err(|e| fail(&e))?;
+        r
+    };
+    tmp.persist(out).map_err(|e| fail(&e.error))?;
+    Ok(result)
+}
+
 /// A colour for `x` ∈ [0, 1] on a perceptual blue→green→yellow ramp (viridis-like).
 pub fn ramp(x: f64) -> RGBColor {
     const STOPS: [(f64, [f64; 3]); 5] = [

@@ -123,6 +123,10 @@ pub trait FrameDecoder: Send {
     fn size(&self) -> (usize, usize);
     /// Number of frames, when the container states it.
     fn frame_count(&self) -> Option<usize>;
+    /// Frame rate (Hz), when the container states it (videos; frame folders and TIFFs do not).
+    fn fps(&self) -> Option<f64> {
+        None
+    }
     /// Passes over `n` frames, decoding as little as the format allows.
     fn skip(&mut self, n: usize) -> Result<(), FrameError>;
     /// The next frame; `None` at the end. A [`FrameError::Corrupt`] may be followed by more
@@ -487,6 +491,7 @@ mod video {
         cap: VideoCapture,
         size: (usize, usize),
         declared: Option<usize>,
+        fps: Option<f64>,
         pending: Option<Mat>,
         next: usize,
     }
@@ -521,9 +526,14 @@ mod video {
                 cap,
                 size: (0, 0),
                 declared: None,
+                fps: None,
                 pending: None,
                 next: 0,
             };
+            let fps = v.cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0);
+            if fps.is_finite() && fps > 0.0 {
+                v.fps = Some(fps);
+            }
             let count = v.cap.get(videoio::CAP_PROP_FRAME_COUNT).unwrap_or(0.0);
             if count.is_finite() && count >= 1.0 {
                 v.declared = Some(count.round() as usize);
@@ -623,6 +633,9 @@ mod video {
         }
         fn frame_count(&self) -> Option<usize> {
             self.declared
+        }
+        fn fps(&self) -> Option<f64> {
+            self.fps
         }
         fn skip(&mut self, n: usize) -> Result<(), FrameError> {
             let mut n = n;

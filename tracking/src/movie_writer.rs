@@ -236,28 +236,161 @@ pub struct AviWriter {
 impl AviWriter {
     /// Opens `path` for writing.
     pub fn create(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, MovieError> {
-        use opencv::prelude::*;
-        use opencv::videoio::{VideoWriter, CAP_FFMPEG};
-        let video = |e: opencv::Error| MovieError::Video {
-            path: path.to_path_buf(),
-            message: e.message,
-        };
-        let size = opencv::core::Size::new(width as i32, height as i32);
-        let fourcc = VideoWriter::fourcc('M', 'J', 'P', 'G').map_err(video)?;
-        let writer =
-            VideoWriter::new_with_backend(path.as_os_str(), CAP_FFMPEG, fourcc, fps, size, false)
-                .map_err(video)?;
-        if !writer.is_opened().map_err(video)? {
-            return Err(MovieError::Video {
-                path: path.to_path_buf(),
-                message: "OpenCV (FFmpeg backend) could not open the file for writing".into(),
-            });
-        }
+        let writer = open_video(path, ['M', 'J', 'P', 'G'], width, height, fps, false)?;
         Ok(AviWriter {
             path: path.to_path_buf(),
             writer,
             width,
             height,
+        })
+    }
+}
+
+/// Opens an OpenCV (FFmpeg backend) video writer for `fourcc`, grey or BGR frames.
+#[cfg(feature = "video")]
+fn open_video(
+    path: &Path,
+    fourcc: [char; 4],
+    width: u32,
+    height: u32,
+    fps: f64,
+    color: bool,
+) -> Result<opencv::videoio::VideoWriter, MovieError> {
+    use opencv::prelude::*;
+    use opencv::videoio::{VideoWriter, CAP_FFMPEG};
+    let video = |e: opencv::Error| MovieError::Video {
+        path: path.to_path_buf(),
+        message: e.message,
+    };
+    let size = opencv::core::Size::new(width as i32, height as i32);
+    let [a, b, c, d] = fourcc;
+    let code = VideoWriter::fourcc(a, b, c, d).map_err(video)?;
+    let writer =
+        VideoWriter::new_with_backend(path.as_os_str(), CAP_FFMPEG, code, fps, size, color)
+            .map_err(video)?;
+    if !writer.is_opened().map_err(video)? {
+        return Err(MovieError::Video {
+            path: path.to_path_buf(),
+            message: format!(
+                "OpenCV (FFmpeg backend) could not open the file for writing with codec {}",
+                fourcc.iter().collect::<String>()
+            ),
+        });
+    }
+    Ok(writer)
+}
+
+/// A colour video (8-bit RGB frames) in the container the file name asks for: `.mp4`, `.m4v`
+/// or `.mov` with H.264 (`avc1`) where the system's FFmpeg has an encoder for it, else
+/// MPEG-4 part 2 (`mp4v`); `.avi` with Motion-JPEG.
+#[cfg(feature = "video")]
+pub struct ColorVideoWriter {
+    path: PathBuf,
+    writer: opencv::videoio::VideoWriter,
+    width: u32,
+    height: u32,
+    codec: &'static str,
+}
+
+/// Codecs tried, in order, for a file extension (lower case).
+pub fn codecs_for(extension: &str) -> Option<&'static [(&'static str, [char; 4])]> {
+    const MP4: &[(&str, [char; 4])] = &[
+        ("H.264", ['a', 'v', 'c', '1']),
+        ("MPEG-4 part 2", ['m', 'p', '4', 'v']),
+    ];
+    const AVI: &[(&str, [char; 4])] = &[("Motion-JPEG", ['M', 'J', 'P', 'G'])];
+    match extension {
+        "mp4" | "m4v" | "mov" => Some(MP4),
+        "avi" => Some(AVI),
+        _ => None,
+    }
+}
+
+#[cfg(feature = "video")]
+impl ColorVideoWriter {
+    /// Opens `path` (its extension picks the container, see [`codecs_for`]); `codecs_of` is
+    /// the name the extension is judged by (the final name when `path` is a temporary file).
+    pub fn create(
+        path: &Path,
+        codecs_of: &Path,
+        width: u32,
+        height: u32,
+        fps: f64,
+    ) -> Result<Self, MovieError> {
+        let ext = codecs_of
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        let Some(codecs) = codecs_for(&ext) else {
+            return Err(MovieError::Unsupported(format!(
+                "{}: expected a .mp4, .m4v, .mov or .avi file name",
+                codecs_of.display()
+            )));
+        };
+        let mut last = None;
+        for (name, fourcc) in codecs {
+            match open_video(path, *fourcc, width, height, fps, true) {
+                Ok(writer) => {
+                    return Ok(ColorVideoWriter {
+                        path: path.to_path_buf(),
+                        writer,
+                        width,
+                        height,
+                        codec: name,
+                    })
+                }
+                Err(e) => last = Some(e),
+            }
+        }
+        Err(MovieError::Unsupported(format!(
+            "{}: no encoder for this container on this system ({}); write an .avi (Motion-JPEG) instead",
+            codecs_of.display(),
+            last.map_or(String::new(), |e| e.to_string())
+        )))
+    }
+
+    /// The codec in use.
+    pub fn codec(&self) -> &'static str {
+        self.codec
+    }
+
+    /// Appends a frame: `rgb` holds height × width × 3 bytes, row by row.
+    pub fn write_rgb(&mut self, rgb: &[u8]) -> Result<(), MovieError> {
+        use opencv::prelude::*;
+        let want = (self.width * self.height * 3) as usize;
+        if rgb.len() != want {
+            return Err(MovieError::Size {
+                got_w: rgb.len() / 3 / self.height.max(1) as usize,
+                got_h: self.height as usize,
+                want_w: self.width as usize,
+                want_h: self.height as usize,
+            });
+        }
+        let video = |e: opencv::Error| MovieError::Video {
+            path: self.path.clone(),
+            message: e.message,
+        };
+        let bgr: Vec<u8> = rgb
+            .chunks_exact(3)
+            .flat_map(|p| [p[2], p[1], p[0]])
+            .collect();
+        let flat = opencv::core::Mat::new_rows_cols_with_data(
+            self.height as i32,
+            (self.width * 3) as i32,
+            &bgr,
+        )
+        .map_err(video)?;
+        let mat = flat.reshape(3, self.height as i32).map_err(video)?;
+        self.writer.write(&mat).map_err(video)
+    }
+
+    /// Completes the file.
+    pub fn finish(mut self) -> Result<(), MovieError> {
+        use opencv::prelude::*;
+        let path = self.path.clone();
+        self.writer.release().map_err(|e| MovieError::Video {
+            path,
+            message: e.message,
         })
     }
 }
