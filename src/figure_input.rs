@@ -6,7 +6,7 @@
 //! beside it.
 
 use crate::error::CliError;
-use clap::ValueEnum;
+use clap::{Args, ValueEnum};
 use fluidbed_tracking::camera::Camera;
 use fluidbed_tracking::footage::{Footage, RunLook};
 use fluidbed_tracking::movie_writer::{FRAMES_DIR, MOVIE_FILE};
@@ -22,6 +22,17 @@ pub enum LookArg {
     /// A plain orthographic side projection on the camera's pixel grid (discs shaded by
     /// depth, no noise).
     Projection,
+}
+
+/// How INPUT is seen: the camera and, for runs, the look.
+#[derive(Debug, Args)]
+pub struct InputArgs {
+    /// Camera for runs (preset or camera.toml) or for movies without a camera.toml.
+    #[arg(long, value_name = "high-speed|conventional|FILE.toml")]
+    pub camera: Option<String>,
+    /// How runs are drawn.
+    #[arg(long, value_enum, default_value = "rendered")]
+    pub look: LookArg,
 }
 
 pub fn cli_error(e: MovieRunError) -> CliError {
@@ -49,7 +60,8 @@ fn camera_beside(path: &Path) -> Option<PathBuf> {
 }
 
 /// Resolves INPUT (see the module documentation).
-pub fn open(input: &Path, camera: Option<&str>, look: LookArg) -> Result<Footage, CliError> {
+pub fn open(input: &Path, how: &InputArgs) -> Result<Footage, CliError> {
+    let (camera, look) = (how.camera.as_deref(), how.look);
     if !input.exists() {
         return Err(CliError::Input(format!(
             "{}: no such run, movie or frame folder",

@@ -3,7 +3,7 @@
 //! time order (tracking/src/montage.rs has the layout).
 
 use crate::error::{CliError, CliResult};
-use crate::figure_input::{cli_error, open, LookArg};
+use crate::figure_input::{cli_error, open, InputArgs};
 use clap::Args;
 use fluidbed_tracking::montage::{
     montage, MontageOptions, AXIS_PX, GAP_PX, LABEL_PX, LEFT_PX, RIGHT_PX,
@@ -42,12 +42,8 @@ pub struct MontageArgs {
     /// Panel labels, comma separated [default: the input names].
     #[arg(long, value_delimiter = ',')]
     pub labels: Vec<String>,
-    /// Camera for runs (preset or camera.toml) or for movies without a camera.toml.
-    #[arg(long, value_name = "high-speed|conventional|FILE.toml")]
-    pub camera: Option<String>,
-    /// How runs are drawn.
-    #[arg(long, value_enum, default_value = "rendered")]
-    pub look: LookArg,
+    #[command(flatten)]
+    pub input_look: InputArgs,
     /// Strip height in the figure (px) [default: the first input's frame length, at most 720].
     #[arg(long, value_name = "PX")]
     pub strip_height_px: Option<u32>,
@@ -70,7 +66,7 @@ pub fn run(a: &MontageArgs) -> CliResult {
     }
     let mut footage = Vec::new();
     for p in &a.inputs {
-        footage.push(open(p, a.camera.as_deref(), a.look)?);
+        footage.push(open(p, &a.input_look)?);
     }
     let inputs: Vec<(String, &_)> = footage
         .iter()

@@ -3,7 +3,7 @@
 //! (tracking/src/movie_replay.rs).
 
 use crate::error::{CliError, CliResult};
-use crate::figure_input::{cli_error, open, LookArg};
+use crate::figure_input::{cli_error, open, InputArgs};
 use clap::Args;
 use fluidbed_tracking::movie_replay::{replay, ReplayRequest};
 use std::path::PathBuf;
@@ -38,19 +38,15 @@ pub struct MovieArgs {
     /// Leave out the time stamp.
     #[arg(long)]
     pub no_timestamp: bool,
-    /// Camera for runs (preset or camera.toml) or for movies without a camera.toml.
-    #[arg(long, value_name = "high-speed|conventional|FILE.toml")]
-    pub camera: Option<String>,
-    /// How runs are drawn.
-    #[arg(long, value_enum, default_value = "rendered")]
-    pub look: LookArg,
+    #[command(flatten)]
+    pub input_look: InputArgs,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
 }
 
 pub fn run(a: &MovieArgs) -> CliResult {
-    let footage = open(&a.input, a.camera.as_deref(), a.look)?;
+    let footage = open(&a.input, &a.input_look)?;
     let overlay = match &a.overlay {
         Some(p) => Some(fluidbed_tracking::tracks::read_csv(p).map_err(CliError::Input)?),
         None => None,

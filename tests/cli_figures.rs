@@ -2,20 +2,12 @@
 //! size, strips equal to the frame regions they came from, one path per element, movies that
 //! read back with the expected frame count and fps, bad input → exit 2.
 
+mod common;
+
+use common::{fluidbed, stderr};
 use fluidbed_tracking::frames;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn fluidbed(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fluidbed"))
-        .args(args)
-        .output()
-        .expect("run fluidbed")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

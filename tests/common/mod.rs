@@ -1,6 +1,22 @@
 //! Helpers shared by the CLI tests.
 
 use std::path::Path;
+use std::process::{Command, Output};
+
+/// Runs the `fluidbed` binary with `args`.
+#[allow(dead_code)]
+pub fn fluidbed(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fluidbed"))
+        .args(args)
+        .output()
+        .expect("run fluidbed")
+}
+
+/// The stderr of a run, as text.
+#[allow(dead_code)]
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
 
 /// Asserts that `page` (a report.html) exists, and that every `src="…"` / `href="…"` it holds
 /// names a file that exists relative to it; returns the referenced paths.
