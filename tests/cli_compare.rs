@@ -93,3 +93,50 @@ fn compare_draws_both_and_tabulates_the_difference() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// The report loads in headless Chromium (scripts/report-screenshot.sh) — where Chromium is
+/// installed; elsewhere the test only checks the page's references.
+#[test]
+fn compare_report_loads_in_headless_chromium() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (analysis(tmp.path(), 0.01), analysis(tmp.path(), 0.03));
+    let fig = tmp.path().join("cmp.png");
+    let o = fluidbed()
+        .args([
+            "compare",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--out",
+            fig.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = tmp.path().join("report.html");
+    common::report_references(&page);
+    let has_chromium = Command::new("chromium")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_chromium {
+        eprintln!("chromium not installed: screenshot check skipped");
+        return;
+    }
+    let shot = tmp.path().join("shot.png");
+    let o = Command::new("bash")
+        .args([
+            concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/report-screenshot.sh"),
+            page.to_str().unwrap(),
+            shot.to_str().unwrap(),
+            "1000",
+            "1400",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&shot).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (1000, 1400));
+    // The figure shows: the page is not blank white.
+    let coloured = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    assert!(coloured > 50_000, "{coloured}");
+}
