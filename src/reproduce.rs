@@ -14,6 +14,8 @@ use fluidbed_sim::case::Case;
 use fluidbed_sim::case_file::load_case;
 use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_sim::paper;
+use fluidbed_tracking::h_lambda::{draw_h_lambda, CasePoint};
+use fluidbed_tracking::report::{Report, Table};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -473,6 +475,11 @@ fn collect(dir: &Path) -> CliResult {
     let path = dir.join("table.csv");
     write_atomic(&path, table_csv(&rows).as_bytes()).map_err(|e| fail(&path, e))?;
     print!("{}", table_text(&rows));
+    let (ours, paper_pts) = h_lambda_points(&metrics);
+    let figure = dir.join(H_LAMBDA_FILE);
+    draw_h_lambda(&ours, &paper_pts, &figure).map_err(CliError::Failed)?;
+    let page = write_report(dir, &rows, &metrics)?;
+    println!("{} and {}", figure.display(), page.display());
     for m in &metrics {
         if m.simulated_s > 0.0 {
             println!(
@@ -489,6 +496,117 @@ fn collect(dir: &Path) -> CliResult {
     }
     println!("{} ({} cases)", path.display(), metrics.len());
     Ok(())
+}
+
+/// Fig. 9 of the paper for the cases run: H, H/h_if, λ, λ/D against U/U_if.
+const H_LAMBDA_FILE: &str = "h_lambda.png";
+
+/// Our points (one per case with a U/U_if) and the paper's Table 3 Num points of the same
+/// beds (H = H/D · D, H/h_if with Table 1's h_if).
+fn h_lambda_points(metrics: &[CaseMetrics]) -> (Vec<CasePoint>, Vec<CasePoint>) {
+    let d = fluidbed_sim::case::Case::default().pipe.diameter_m;
+    let nan = f64::NAN;
+    let ours: Vec<CasePoint> = metrics
+        .iter()
+        .filter_map(|m| {
+            Some(CasePoint {
+                label: m.name.clone(),
+                u_over_uif: m.u_over_uif?,
+                h_m: m.h_m.unwrap_or(nan),
+                h_over_hif: m.h_over_hif.unwrap_or(nan),
+                lambda_m: m.lambda_m.unwrap_or(nan),
+                lambda_over_d: m.lambda_over_d.unwrap_or(nan),
+            })
+        })
+        .collect();
+    let t1 = paper::table1();
+    let mut paper_pts = Vec::new();
+    for r in paper::table3().iter().filter(|r| r.source == "num") {
+        let ran = metrics.iter().any(|m| m.shape == r.shape && m.n == r.n);
+        let h_if = t1.iter().find(|t| t.shape == r.shape && t.n == r.n);
+        if let (true, Some(h_if)) = (ran, h_if) {
+            paper_pts.push(CasePoint {
+                label: format!("{}{} paper", r.shape, r.n),
+                u_over_uif: r.u_over_uif,
+                h_m: r.h_over_d * d,
+                h_over_hif: r.h_over_d * d / h_if.h_if_m,
+                lambda_m: r.lambda_over_d * d,
+                lambda_over_d: r.lambda_over_d,
+            });
+        }
+    }
+    (ours, paper_pts)
+}
+
+/// DIR/report.html: the tables beside the paper, the H/λ figure, wall times.
+fn write_report(
+    dir: &Path,
+    rows: &[TableRow],
+    metrics: &[CaseMetrics],
+) -> Result<PathBuf, CliError> {
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let mut r = Report::new("fluidbed reproduce", &command, env!("CARGO_PKG_VERSION"));
+    let f = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
+    let pc = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{:+.0} %", 100.0 * v));
+    for (table, title) in [
+        ("1", "Table 1 — settled beds (paper: experiment)"),
+        ("3", "Table 3 — fluidized beds"),
+        (
+            "4",
+            "Table 4 — density variations (paper values only in Fig. 9)",
+        ),
+    ] {
+        let mut t = Table::new(
+            title,
+            &[
+                "case",
+                "quantity",
+                "ours",
+                "paper Num",
+                "paper Exp",
+                "vs Num",
+                "vs Exp",
+            ],
+        );
+        let mut any = false;
+        for row in rows.iter().filter(|x| x.table == table) {
+            any = true;
+            t.row(vec![
+                row.case.clone(),
+                row.quantity.to_string(),
+                f(row.ours),
+                f(row.paper_num),
+                f(row.paper_exp),
+                pc(TableRow::rel(row.ours, row.paper_num)),
+                pc(TableRow::rel(row.ours, row.paper_exp)),
+            ]);
+        }
+        if any {
+            r.section(title).table(t);
+        }
+    }
+    r.section("Bed height and plug length against U/U_if (the paper's Fig. 9)")
+        .paragraph(
+            "Filled: this run's cases; open: the paper's Table 3 Num values of the same beds.",
+        )
+        .figure(H_LAMBDA_FILE, "H, H/h_if, λ and λ/D against U/U_if");
+    let mut t = Table::new(
+        "cost",
+        &["case", "simulated s", "wall s", "wall s per simulated s"],
+    );
+    for m in metrics {
+        let per = (m.simulated_s > 0.0).then(|| m.wall_s / m.simulated_s);
+        t.row(vec![
+            m.name.clone(),
+            format!("{:.2}", m.simulated_s),
+            format!("{:.0}", m.wall_s),
+            per.map_or("—".into(), |v| format!("{v:.0}")),
+        ]);
+    }
+    r.section("Cost of the last call").table(t);
+    let page = dir.join("report.html");
+    r.write(&page).map_err(CliError::Failed)?;
+    Ok(page)
 }
 
 fn opt(v: Option<f64>) -> String {

@@ -50,6 +50,17 @@ fn quick_reproduce_prints_the_side_by_side_tables_and_resumes() {
     assert_eq!(h[5], "4.4"); // paper Exp
     let ours: f64 = h[3].parse().unwrap();
     assert!(ours > 1.0 && ours < 30.0, "H/D = {ours}");
+    // The Fig. 9 plot and a report page that references only files that exist.
+    assert!(dir.join("h_lambda.png").is_file());
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("Table 3"), "{html}");
+    for src in html.split("src=\"").skip(1) {
+        let file = src.split('"').next().unwrap();
+        assert!(
+            dir.join(file).is_file(),
+            "report.html references missing {file}"
+        );
+    }
     // Metrics per case, then a resume of the finished runs: no new steps, same table.
     for c in ["duo150_u0.137", "trio100_u0.137"] {
         assert!(dir.join("cases").join(c).join("metrics.toml").is_file());
