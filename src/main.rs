@@ -6,12 +6,18 @@ mod camera;
 mod compare;
 mod demo;
 mod error;
+mod figure_input;
+mod montage;
+mod movie;
 mod outdir;
+mod paper_cases;
 mod progress;
 mod render;
+mod reproduce;
 mod simulate;
 mod theta;
 mod track;
+mod trajectories;
 mod waves;
 
 use clap::{Parser, Subcommand};
@@ -44,11 +50,20 @@ enum Command {
     /// Bed waves from the solids fraction φ(z, t) of a run or a phi.csv: bed height H, c_up,
     /// c_down, plugs and λ, top frequency (Table 3), and the spatio-temporal φ diagram.
     Waves(waves::WavesArgs),
+    /// The paper's case matrix (Tables 1, 3, 4): run each case (resumable), analyse it and
+    /// print ours beside the paper's Num and Exp; --slurm writes a job array, --collect gathers.
+    Reproduce(reproduce::ReproduceArgs),
     /// Two θ analyses side by side on identical axes and colour scale, with the difference.
     Compare(compare::CompareArgs),
     /// The main job on the embedded default case: simulate → render → track → θ (tracked and
     /// direct from the simulation) → compare; prints what it made and where.
     Demo(demo::DemoArgs),
+    /// Snapshot montage: tube strips every --every s over --span s, one panel per input.
+    Montage(montage::MontageArgs),
+    /// Centroid trajectories of chosen elements (or tracks), one colour each.
+    Trajectories(trajectories::TrajectoriesArgs),
+    /// A playable movie (MP4/AVI) of a run or movie at --speed × real time, with track overlays.
+    Movie(movie::MovieArgs),
 }
 
 /// Runs one subcommand.
@@ -61,8 +76,12 @@ fn dispatch(command: &Command) -> error::CliResult {
         Command::Track(a) => track::run(a),
         Command::Theta(a) => theta::run(a),
         Command::Waves(a) => waves::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Montage(a) => montage::run(a),
+        Command::Trajectories(a) => trajectories::run(a),
+        Command::Movie(a) => movie::run(a),
     }
 }
 
