@@ -213,6 +213,9 @@ pub struct Cfd {
     pub pressure_tolerance: f64,
     /// Floor of the void fraction (CFDEM `alphaMin`).
     pub void_fraction_min: f64,
+    /// Big-particle void fraction: a sphere's volume is spread over the cells within
+    /// r · spread_porosity^(1/3) of its centre. CFDEM's example: 5.
+    pub spread_porosity: f64,
 }
 
 impl Default for Cfd {
@@ -222,6 +225,7 @@ impl Default for Cfd {
             correctors: 2,
             pressure_tolerance: 1.0e-6,
             void_fraction_min: 0.1,
+            spread_porosity: 5.0,
         }
     }
 }

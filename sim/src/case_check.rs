@@ -22,6 +22,7 @@ pub fn check(c: &Case) -> Result<(), (String, String)> {
         ("time.dem_dt_s", c.time.dem_dt_s),
         ("time.output_interval_s", c.time.output_interval_s),
         ("cfd.pressure_tolerance", c.cfd.pressure_tolerance),
+        ("cfd.spread_porosity", c.cfd.spread_porosity),
     ];
     for (k, v) in positive {
         if !(v.is_finite() && v > 0.0) {

@@ -9,8 +9,9 @@ use crate::run::Simulation;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// First bytes of a checkpoint file: format name and version.
-const MAGIC: &[u8; 16] = b"fluidbed-ckpt-1\n";
+/// First bytes of a checkpoint file: format name and version (raised whenever the state
+/// layout changes: 2 added `cfd.spread_porosity`).
+const MAGIC: &[u8; 16] = b"fluidbed-ckpt-2\n";
 
 /// What a checkpoint holds.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -68,7 +69,7 @@ pub fn load(run_dir: &Path) -> Result<Option<Checkpoint>, String> {
     };
     let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) else {
         return Err(format!(
-            "{}: not a fluidbed checkpoint of format 1 (expected the header {:?})",
+            "{}: not a fluidbed checkpoint of format 2 (expected the header {:?}; a checkpoint is read only by a fluidbed of the same format)",
             path.display(),
             String::from_utf8_lossy(MAGIC).trim_end()
         ));

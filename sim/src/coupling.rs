@@ -54,7 +54,7 @@ impl Coupling {
             void_fraction: VoidFraction::default(),
             model: BigParticle {
                 alpha_min: case.cfd.void_fraction_min,
-                ..BigParticle::default()
+                porosity: case.cfd.spread_porosity,
             },
             rho_f: case.fluid.density,
             mu_f: case.fluid.viscosity,
