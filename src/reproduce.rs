@@ -392,7 +392,32 @@ impl TableRow {
     fn rel(ours: Option<f64>, paper: Option<f64>) -> Option<f64> {
         ours.zip(paper).map(|(o, p)| (o - p) / p.abs())
     }
+
+    /// The row as printed and in report.html: case, quantity, ours, Num, Exp, vs Num, vs Exp.
+    fn cells(&self) -> [String; 7] {
+        let f = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
+        let pc = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{:+.0} %", 100.0 * v));
+        [
+            self.case.clone(),
+            self.quantity.to_string(),
+            f(self.ours),
+            f(self.paper_num),
+            f(self.paper_exp),
+            pc(Self::rel(self.ours, self.paper_num)),
+            pc(Self::rel(self.ours, self.paper_exp)),
+        ]
+    }
 }
+
+/// The paper's tables as printed and in report.html: (table id, title).
+const TABLES: [(&str, &str); 3] = [
+    ("1", "Table 1 — settled beds (paper: experiment)"),
+    ("3", "Table 3 — fluidized beds"),
+    (
+        "4",
+        "Table 4 — density variations (paper values only in Fig. 9)",
+    ),
+];
 
 /// The rows of Tables 1, 3 and 4 for the cases in `metrics`.
 pub fn table_rows(metrics: &[CaseMetrics]) -> Vec<TableRow> {
@@ -546,16 +571,7 @@ fn write_report(
 ) -> Result<PathBuf, CliError> {
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let mut r = Report::new("fluidbed reproduce", &command, env!("CARGO_PKG_VERSION"));
-    let f = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
-    let pc = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{:+.0} %", 100.0 * v));
-    for (table, title) in [
-        ("1", "Table 1 — settled beds (paper: experiment)"),
-        ("3", "Table 3 — fluidized beds"),
-        (
-            "4",
-            "Table 4 — density variations (paper values only in Fig. 9)",
-        ),
-    ] {
+    for (table, title) in TABLES {
         let mut t = Table::new(
             title,
             &[
@@ -571,15 +587,7 @@ fn write_report(
         let mut any = false;
         for row in rows.iter().filter(|x| x.table == table) {
             any = true;
-            t.row(vec![
-                row.case.clone(),
-                row.quantity.to_string(),
-                f(row.ours),
-                f(row.paper_num),
-                f(row.paper_exp),
-                pc(TableRow::rel(row.ours, row.paper_num)),
-                pc(TableRow::rel(row.ours, row.paper_exp)),
-            ]);
+            t.row(row.cells().to_vec());
         }
         if any {
             r.section(title).table(t);
@@ -635,17 +643,8 @@ fn table_csv(rows: &[TableRow]) -> String {
 
 /// The tables as text: one line per case and quantity, ours beside the paper's Num and Exp.
 pub fn table_text(rows: &[TableRow]) -> String {
-    let f = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
-    let pc = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{:+.0} %", 100.0 * v));
     let mut s = String::new();
-    for (table, title) in [
-        ("1", "Table 1 — settled beds (paper: experiment)"),
-        ("3", "Table 3 — fluidized beds"),
-        (
-            "4",
-            "Table 4 — density variations (paper values only in Fig. 9)",
-        ),
-    ] {
+    for (table, title) in TABLES {
         let rs: Vec<&TableRow> = rows.iter().filter(|r| r.table == table).collect();
         if rs.is_empty() {
             continue;
@@ -656,15 +655,9 @@ pub fn table_text(rows: &[TableRow]) -> String {
             "case", "quantity", "ours", "num", "exp", "vs num", "vs exp"
         ));
         for r in rs {
+            let [case, quantity, ours, num, exp, vs_num, vs_exp] = r.cells();
             s.push_str(&format!(
-                "{:<24} {:<12} {:>9} {:>9} {:>9} {:>8} {:>8}\n",
-                r.case,
-                r.quantity,
-                f(r.ours),
-                f(r.paper_num),
-                f(r.paper_exp),
-                pc(TableRow::rel(r.ours, r.paper_num)),
-                pc(TableRow::rel(r.ours, r.paper_exp)),
+                "{case:<24} {quantity:<12} {ours:>9} {num:>9} {exp:>9} {vs_num:>8} {vs_exp:>8}\n"
             ));
         }
     }
