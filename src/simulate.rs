@@ -9,6 +9,7 @@ use fluidbed_sim::case::Case;
 use fluidbed_sim::case_file::{load_case, parse_case, to_toml};
 use fluidbed_sim::output::atomic::{remove_stale_temporaries, write_atomic};
 use fluidbed_sim::run::{RunSummary, SimError, Simulation};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Case keys a resume may change; every other key is fixed by the checkpoint.
@@ -20,7 +21,8 @@ pub struct SimulateArgs {
     /// given with --resume (the run keeps its own case).
     pub case: Option<PathBuf>,
     /// Run directory to write (elements.csv, spheres.csv, bed.csv, particles/*.vtp, run.pvd,
-    /// case.toml, checkpoint/). Must be empty or absent unless --force.
+    /// fluid/*.vti + fluid.pvd every output.fluid_vtk_s (0.5 s), case.toml, log.txt,
+    /// checkpoint/). Must be empty or absent unless --force.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in RUN from its last checkpoint (written every output.checkpoint_s
@@ -80,7 +82,7 @@ pub fn run(args: &SimulateArgs) -> CliResult {
             write_atomic(&case_path, to_toml(&case).as_bytes())
                 .map_err(|e| CliError::Failed(format!("{}: {e}", case_path.display())))?;
             let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
-            let summary = with_bar(&case, 0.0, args.quiet, |cb| {
+            let summary = with_bar(&case, out, 0.0, args.quiet, |cb| {
                 sim.run_to_dir(out, &to_toml(&case), cb)
             })?;
             (out.clone(), case, summary)
@@ -135,7 +137,7 @@ fn resume(
             write_atomic(&case_path, to_toml(&sim.case).as_bytes())
                 .map_err(|e| CliError::Failed(format!("{}: {e}", case_path.display())))?;
             let t0 = sim.dem.time_s;
-            let summary = with_bar(&case, t0, quiet, |cb| {
+            let summary = with_bar(&case, run_dir, t0, quiet, |cb| {
                 sim.continue_in_dir(run_dir, out, done, cb)
             })?;
             Ok((run_dir.to_path_buf(), case, summary))
@@ -152,7 +154,7 @@ fn resume(
             remove_stale_temporaries(run_dir)
                 .map_err(|e| CliError::Failed(format!("{}: {e}", run_dir.display())))?;
             let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
-            let summary = with_bar(&case, 0.0, quiet, |cb| {
+            let summary = with_bar(&case, run_dir, 0.0, quiet, |cb| {
                 sim.run_to_dir(run_dir, &to_toml(&case), cb)
             })?;
             Ok((run_dir.to_path_buf(), case, summary))
@@ -161,12 +163,24 @@ fn resume(
 }
 
 /// Runs `f` with a progress bar in simulated milliseconds from `from_s` to the case's end.
+/// Runs `f` under a progress bar, printing a line per output (simulated time, bed height,
+/// Δp, wall time) above it unless `quiet`, and appending the same lines to RUN/log.txt.
 fn with_bar(
     case: &Case,
+    dir: &Path,
     from_s: f64,
     quiet: bool,
     f: impl FnOnce(&mut dyn FnMut(&fluidbed_sim::run::Progress)) -> Result<RunSummary, SimError>,
 ) -> Result<RunSummary, CliError> {
+    let log_path = dir.join("log.txt");
+    let log_err = |e: std::io::Error| CliError::Failed(format!("{}: {e}", log_path.display()));
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(log_err)?;
+    let verb = if from_s > 0.0 { "resumed" } else { "started" };
+    writeln!(log, "# {verb} at t = {from_s} s (case {})", case.name).map_err(log_err)?;
     let end_ms = (case.time.end_s * 1000.0).round() as u64;
     let pb = bar(
         Some(end_ms),
@@ -181,6 +195,15 @@ fn with_bar(
             .pressure_drop_pa
             .map_or(String::new(), |d| format!(", Δp {d:.0} Pa"));
         pb.set_message(format!("bed {:.4} m{dp}", p.bed.height_m));
+        let line = format!(
+            "t {:.4} s  bed {:.4} m{dp}  wall {:.1} s",
+            p.time_s, p.bed.height_m, p.wall_s
+        );
+        // A full disk must not stop the run: the log is a convenience.
+        let _ = writeln!(log, "{line}");
+        if !quiet {
+            pb.suspend(|| println!("{line}"));
+        }
     })
     .map_err(sim_error)?;
     pb.finish_and_clear();

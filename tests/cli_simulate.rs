@@ -66,7 +66,23 @@ fn dry_run_writes_the_run_directory_and_paraview_reads_it() {
     assert_eq!(spheres.lines().count(), 1 + 5 * 36);
 
     // run.pvd lists 5 .vtp files; each parses as VTK PolyData with 36 points and the arrays.
-    let pvd = std::fs::read_to_string(run.join("run.pvd")).unwrap();
+    let files = pvd_files(&run.join("run.pvd"));
+    assert_eq!(files.len(), 5);
+    for f in &files {
+        let xml = std::fs::read_to_string(run.join(f)).unwrap();
+        let (piece, arrays) = vtk_arrays(&xml, "NumberOfPoints");
+        assert_eq!(piece.as_deref(), Some("36"));
+        for a in ["radius", "element", "velocity", "connectivity", "offsets"] {
+            assert!(arrays.iter().any(|x| x.0 == a), "{a} missing in {f}");
+        }
+        let coords = arrays.iter().find(|x| x.0.is_empty()).map(|x| x.1.len());
+        assert_eq!(coords, Some(36 * 3), "point coordinates");
+    }
+}
+
+/// The `file` attributes of a .pvd collection, in order.
+fn pvd_files(path: &Path) -> Vec<String> {
+    let pvd = std::fs::read_to_string(path).unwrap();
     let mut files = vec![];
     let mut rd = quick_xml::Reader::from_str(&pvd);
     loop {
@@ -79,36 +95,76 @@ fn dry_run_writes_the_run_directory_and_paraview_reads_it() {
             _ => {}
         }
     }
-    assert_eq!(files.len(), 5);
-    for f in &files {
-        let xml = std::fs::read_to_string(run.join(f)).unwrap();
-        let mut rd = quick_xml::Reader::from_str(&xml);
-        let (mut points, mut arrays, mut in_array, mut values) = (None, vec![], false, 0usize);
-        loop {
-            match rd.read_event().unwrap() {
-                quick_xml::events::Event::Start(e) if e.name().as_ref() == "Piece" => {
-                    let n = e.try_get_attribute("NumberOfPoints").unwrap().unwrap();
-                    points = Some(n.value.to_string().parse::<usize>().unwrap());
-                }
-                quick_xml::events::Event::Start(e) if e.name().as_ref() == "DataArray" => {
-                    if let Some(n) = e.try_get_attribute("Name").unwrap() {
-                        arrays.push(n.value.to_string());
-                    }
-                    in_array = true;
-                }
-                quick_xml::events::Event::Text(t) if in_array => {
-                    values = values.max(t.split_whitespace().count());
-                }
-                quick_xml::events::Event::End(_) => in_array = false,
-                quick_xml::events::Event::Eof => break,
-                _ => {}
+    files
+}
+
+/// A VTK XML document's `Piece` attribute `piece_attr` and its DataArrays (name, or "" when
+/// unnamed; values parsed as f64).
+fn vtk_arrays(xml: &str, piece_attr: &str) -> (Option<String>, Vec<(String, Vec<f64>)>) {
+    let mut rd = quick_xml::Reader::from_str(xml);
+    let (mut piece, mut arrays, mut in_array) = (None, Vec::<(String, Vec<f64>)>::new(), false);
+    loop {
+        match rd.read_event().unwrap() {
+            quick_xml::events::Event::Start(e) if e.name().as_ref() == "Piece" => {
+                let v = e.try_get_attribute(piece_attr).unwrap().unwrap();
+                piece = Some(v.value.to_string());
             }
+            quick_xml::events::Event::Start(e) if e.name().as_ref() == "DataArray" => {
+                let name = e.try_get_attribute("Name").unwrap();
+                arrays.push((
+                    name.map(|n| n.value.to_string()).unwrap_or_default(),
+                    vec![],
+                ));
+                in_array = true;
+            }
+            quick_xml::events::Event::Text(t) if in_array => {
+                let values = arrays.last_mut().map(|a| &mut a.1).unwrap();
+                values.extend(t.split_whitespace().map(|v| v.parse::<f64>().unwrap()));
+            }
+            quick_xml::events::Event::End(_) => in_array = false,
+            quick_xml::events::Event::Eof => break,
+            _ => {}
         }
-        assert_eq!(points, Some(36));
-        for a in ["radius", "element", "velocity", "connectivity", "offsets"] {
-            assert!(arrays.iter().any(|x| x == a), "{a} missing in {f}");
-        }
-        assert_eq!(values, 36 * 3, "point coordinates");
+    }
+    (piece, arrays)
+}
+
+#[test]
+fn wet_run_writes_the_fluid_fields_for_paraview() {
+    // 7 cells across a 0.05 m pipe: 7 × 7 × 14 cells; fluid files every 0.05 s of 0.1 s → 3.
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("wet.toml");
+    std::fs::write(
+        &case,
+        "name = \"wet\"\n[pipe]\nlength_m = 0.05\n[particles]\nshape = \"duo\"\ncount = 8\n[cfd]\ncells_across = 7\n[time]\nsettle_s = 0.0\nend_s = 0.1\noutput_interval_s = 0.025\n[fluid]\nramp_s = 0.05\n[output]\nfluid_vtk_s = 0.05\n",
+    )
+    .unwrap();
+    let run = tmp.path().join("run");
+    simulate(&case, &run, "1");
+    let files = pvd_files(&run.join("fluid.pvd"));
+    assert_eq!(files.len(), 3, "{files:?}");
+    let cells = 7 * 7 * 14;
+    for (n, f) in files.iter().enumerate() {
+        let xml = std::fs::read_to_string(run.join(f)).unwrap();
+        let (extent, arrays) = vtk_arrays(&xml, "Extent");
+        assert_eq!(extent.as_deref(), Some("0 7 0 7 0 14"));
+        let get = |name: &str| &arrays.iter().find(|a| a.0 == name).unwrap().1;
+        let (mask, eps, vel, p) = (
+            get("fluid"),
+            get("void_fraction"),
+            get("velocity"),
+            get("pressure"),
+        );
+        assert_eq!(
+            (mask.len(), eps.len(), vel.len(), p.len()),
+            (cells, cells, 3 * cells, cells)
+        );
+        let inside: Vec<usize> = (0..cells).filter(|&c| mask[c] == 1.0).collect();
+        assert_eq!(inside.len() % 14, 0, "same fluid cells in every layer");
+        // After the first exchange (file 0 is t = 0, before it) the duos take volume.
+        assert!(inside.iter().all(|&c| eps[c] > 0.0 && eps[c] <= 1.0));
+        assert!(n == 0 || inside.iter().any(|&c| eps[c] < 0.99), "{f}");
+        assert!(vel.iter().chain(p).all(|v| v.is_finite()));
     }
 }
 

@@ -98,6 +98,11 @@ pub struct Fluid {
     pub superficial_velocity_m_s: f64,
     /// Inlet ramp from 0 to U (s), starting at `time.settle_s`. Paper: 1 s.
     pub ramp_s: f64,
+    /// Added-mass coefficient C (sphere: 0.5, CFDEM's `virtualMassForce` default); 0 turns
+    /// the force off.
+    pub added_mass_coefficient: f64,
+    /// The viscous-stress force V ∇·τ on each sphere (CFDEM `viscForce`, required by Set II).
+    pub viscous_force: bool,
 }
 
 impl Default for Fluid {
@@ -108,6 +113,8 @@ impl Default for Fluid {
             viscosity: 1.0e-3,
             superficial_velocity_m_s: 0.137,
             ramp_s: 1.0,
+            added_mass_coefficient: 0.5,
+            viscous_force: true,
         }
     }
 }
@@ -240,6 +247,10 @@ pub struct Output {
     pub spheres_csv: bool,
     /// Interval between checkpoints (s of simulated time); 0 disables them.
     pub checkpoint_s: f64,
+    /// Interval between fluid-field files fluid/fluid_*.vti + fluid.pvd (ε, u, p per cell;
+    /// s of simulated time, rounded to a multiple of `time.output_interval_s`); 0 disables
+    /// them. Also needs `vtk`. Default 0.5 s (a 36 k-cell frame is ≈ 2 MB).
+    pub fluid_vtk_s: f64,
 }
 
 impl Default for Output {
@@ -248,6 +259,7 @@ impl Default for Output {
             vtk: true,
             spheres_csv: true,
             checkpoint_s: 1.0,
+            fluid_vtk_s: 0.5,
         }
     }
 }

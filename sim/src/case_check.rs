@@ -35,6 +35,10 @@ pub fn check(c: &Case) -> Result<(), (String, String)> {
             c.fluid.superficial_velocity_m_s,
         ),
         ("fluid.ramp_s", c.fluid.ramp_s),
+        (
+            "fluid.added_mass_coefficient",
+            c.fluid.added_mass_coefficient,
+        ),
         ("particles.friction_pp", c.particles.friction_pp),
         ("particles.friction_pw", c.particles.friction_pw),
         ("particles.rolling_friction", c.particles.rolling_friction),
@@ -43,6 +47,7 @@ pub fn check(c: &Case) -> Result<(), (String, String)> {
         ("time.settle_s", c.time.settle_s),
         ("time.end_s", c.time.end_s),
         ("output.checkpoint_s", c.output.checkpoint_s),
+        ("output.fluid_vtk_s", c.output.fluid_vtk_s),
     ];
     for (k, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {

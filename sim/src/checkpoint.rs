@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// First bytes of a checkpoint file: format name and version (raised whenever the state
-/// layout changes: 2 added `cfd.spread_porosity`).
-const MAGIC: &[u8; 16] = b"fluidbed-ckpt-2\n";
+/// layout changes: 2 added `cfd.spread_porosity`, 3 the added mass and viscous force).
+const MAGIC: &[u8; 16] = b"fluidbed-ckpt-3\n";
 
 /// What a checkpoint holds.
 #[derive(Debug, Clone, Serialize, Deserialize)]

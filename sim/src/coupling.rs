@@ -5,9 +5,12 @@
 //! every DEM step with the sphere's current velocity, F = β (u_f − u_p) (CFDEM's implicit
 //! drag), while β, u_f and the pressure-gradient force are held.
 //!
-//! Forces on a sphere (Set II): Di Felice drag; −V ∇p of the dynamic pressure; buoyancy
-//! ρ_f V g (the fluid solve carries no hydrostatic part). Not yet modelled: the viscous-stress
-//! force (small at Re_p ~ 10³) and added mass.
+//! Forces on a sphere (Set II, CFDEM modelType A): Di Felice drag; −V ∇p of the dynamic
+//! pressure; buoyancy ρ_f V g (the fluid solve carries no hydrostatic part); the viscous-stress
+//! force V ρ_f ν ∇²u (`viscForce`); added mass C ρ_f V (Du/Dt − dv/dt) (`virtualMassForce`):
+//! the fluid-acceleration part Du/Dt = ∂u/∂t + (u·∇)u here, the particle part by the DEM's
+//! added-mass factor 1 + C ρ_f/ρ_p (LIGGGHTS `CAddRhoFluid`). Only the drag acts back on the
+//! fluid, as in CFDEM's implicit coupling.
 
 use crate::case::Case;
 use crate::cfd::flow::{Flow, FlowParams};
@@ -26,11 +29,18 @@ pub struct Coupling {
     pub model: BigParticle,
     rho_f: f64,
     mu_f: f64,
+    /// Added-mass coefficient C (0: off).
+    added_mass: f64,
+    /// Whether the viscous-stress force acts.
+    viscous_force: bool,
     /// Drag coefficient β (kg/s) and fluid velocity per sphere, held between exchanges.
     beta: Vec<f64>,
     u_fluid: Vec<Vector3<f64>>,
-    /// Buoyancy + pressure-gradient force per sphere (N).
+    /// Buoyancy, pressure-gradient, viscous and added-mass (fluid part) force per sphere (N).
     static_force: Vec<Vector3<f64>>,
+    /// Cell-centre fluid velocities at the previous exchange (for ∂u/∂t; empty before the
+    /// first).
+    prev_cell_velocity: Vec<[f64; 3]>,
     /// Statistics of the latest pressure solve (the blow-up guard reads them).
     pub last_solve: Option<SolveStats>,
 }
@@ -58,9 +68,12 @@ impl Coupling {
             },
             rho_f: case.fluid.density,
             mu_f: case.fluid.viscosity,
+            added_mass: case.fluid.added_mass_coefficient,
+            viscous_force: case.fluid.viscous_force,
             beta: Vec::new(),
             u_fluid: Vec::new(),
             static_force: Vec::new(),
+            prev_cell_velocity: Vec::new(),
             last_solve: None,
         }
     }
@@ -80,22 +93,25 @@ impl Coupling {
         self.beta.resize(n, 0.0);
         self.u_fluid.resize(n, Vector3::zeros());
         self.static_force.resize(n, Vector3::zeros());
+        let (fluid_accel, viscous_accel) = self.fluid_accelerations();
         for k in 0..n {
             let cells = self.void_fraction.cells_of(k);
             let inv = 1.0 / cells.len().max(1) as f64;
             let mut eps = 0.0;
             let mut uf = Vector3::zeros();
             let mut grad = Vector3::zeros();
+            let mut accel = Vector3::zeros();
             for &c in cells {
                 let c = c as usize;
                 eps += self.void_fraction.eps[c];
                 uf += Vector3::from(self.flow.cell_velocity(c));
                 grad += Vector3::from(self.flow.pressure_gradient(c));
+                accel += Vector3::from(fluid_accel[c]) * self.added_mass
+                    + Vector3::from(viscous_accel[c]);
             }
             // CFDEM clamps the drag's void fraction to [0.3, 1].
             let eps = (eps * inv).clamp(0.3, 1.0);
             uf *= inv;
-            grad *= inv;
             let d = 2.0 * s.radius[k];
             let ur = (uf - s.vel[k]).norm();
             let re = (self.rho_f * d * eps * ur / self.mu_f).max(1e-6);
@@ -111,9 +127,9 @@ impl Coupling {
             self.beta[k] = beta;
             self.u_fluid[k] = uf;
             let vol = std::f64::consts::PI * d * d * d / 6.0;
-            // −V ∇p (p = ρ × kinematic pressure) and buoyancy ρ_f V g.
+            // −V ∇p (p = ρ × kinematic pressure), buoyancy ρ_f V g, and ρ_f V (C Du/Dt + ν∇²u).
             self.static_force[k] =
-                -grad * (vol * self.rho_f) - dem.params.gravity * (self.rho_f * vol);
+                (accel * inv - grad * inv - dem.params.gravity) * (vol * self.rho_f);
             for &c in cells {
                 let c = c as usize;
                 ksl[c] += beta * inv / (self.rho_f * vcell);
@@ -137,6 +153,36 @@ impl Coupling {
         self.flow.set_inlet_mean_velocity(u_inlet);
         self.last_solve = Some(self.flow.step());
         self.apply_forces(dem);
+    }
+
+    /// Per cell, the fluid's material acceleration Du/Dt = ∂u/∂t + (u·∇)u since the previous
+    /// exchange and the viscous acceleration ν∇²u (0 when the force is off) (m/s²); keeps the
+    /// velocities for the next exchange.
+    fn fluid_accelerations(&mut self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let now = self.flow.cell_velocities();
+        let (adv, lap) = self.flow.advection_and_laplacian(&now);
+        let dt = self.flow.params.dt_s;
+        let nu = self.flow.params.nu_m2_s;
+        let have_prev = self.prev_cell_velocity.len() == now.len();
+        let material: Vec<[f64; 3]> = (0..now.len())
+            .map(|c| {
+                [0, 1, 2].map(|i| {
+                    let ddt = if have_prev {
+                        (now[c][i] - self.prev_cell_velocity[c][i]) / dt
+                    } else {
+                        0.0
+                    };
+                    ddt + adv[c][i]
+                })
+            })
+            .collect();
+        let viscous = if self.viscous_force {
+            lap.iter().map(|l| l.map(|v| nu * v)).collect()
+        } else {
+            vec![[0.0; 3]; now.len()]
+        };
+        self.prev_cell_velocity = now;
+        (material, viscous)
     }
 
     /// Sets each sphere's external force from the held β, u_f and static force, with the

@@ -104,6 +104,11 @@ pub fn dem_params(case: &Case, threads: usize) -> DemParams {
         },
         skin_m: 0.125 * p.sphere_diameter_m,
         threads: threads.max(1),
+        added_mass_factor: if case.fluid.enabled {
+            1.0 + case.fluid.added_mass_coefficient * case.fluid.density / p.density
+        } else {
+            1.0
+        },
     }
 }
 
@@ -292,8 +297,26 @@ impl Simulation {
             &bed,
             self.pressure_drop_pa(),
         )?;
+        self.write_fluid_if_due(&mut out, 0)?;
         checkpoint::save(dir, self, 0, &out.state()?)?;
         self.continue_in_dir(dir, out, 0, progress)
+    }
+
+    /// Writes the fluid fields when the run has a fluid, `output.vtk` and `output.fluid_vtk_s`
+    /// are on and `done` steps is a multiple of the fluid-file interval (a whole number of
+    /// output intervals).
+    fn write_fluid_if_due(&self, out: &mut RunWriter, done: u64) -> std::io::Result<()> {
+        let o = &self.case.output;
+        let (Some(fluid), true) = (self.fluid.as_ref(), o.vtk && o.fluid_vtk_s > 0.0) else {
+            return Ok(());
+        };
+        let t = &self.case.time;
+        let per_output = ((t.output_interval_s / t.dem_dt_s).round() as u64).max(1);
+        let outputs = ((o.fluid_vtk_s / t.output_interval_s).round() as u64).max(1);
+        if done.is_multiple_of(per_output * outputs) {
+            out.write_fluid(self.dem.time_s, &fluid.flow, self.case.fluid.density)?;
+        }
+        Ok(())
     }
 
     /// Reopens a run directory at its last checkpoint: the simulation, its writer and the
@@ -363,6 +386,7 @@ impl Simulation {
             bed = self.bed();
             let dp = self.pressure_drop_pa();
             out.write_frame(&self.dem, kind, &bed, dp)?;
+            self.write_fluid_if_due(&mut out, done)?;
             if done - last_ck.0 >= ck_every {
                 checkpoint::save(dir, self, done, &out.state()?)?;
                 last_ck = (done, self.dem.time_s);

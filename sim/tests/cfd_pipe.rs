@@ -47,7 +47,20 @@ fn developed_laminar_flow_is_hagen_poiseuille() {
     for k in 0..f.grid.nz {
         assert!((f.flow_rate(k) / q - 1.0).abs() < 1e-6, "layer {k}");
     }
-    println!("w_c/2U = {ratio:.4}, dp/dz / HP = {:.4}", grad / hp);
+    // Developed flow: the viscous force per volume ρ ν ∇²w that `viscForce` gives a sphere
+    // balances the pressure gradient, so its layer mean equals ∂p/∂z (3 %, the staircase).
+    let (_, lap) = f.advection_and_laplacian(&f.cell_velocities());
+    let layer = (k as usize) * g.per_layer..(k as usize + 1) * g.per_layer;
+    let visc = layer.map(|c| nu * lap[c][2]).sum::<f64>() / g.per_layer as f64 * 1000.0;
+    assert!(
+        (-visc / grad - 1.0).abs() < 0.03,
+        "layer mean ρν∇²w = {visc} Pa/m, −dp/dz = {grad} Pa/m"
+    );
+    println!(
+        "w_c/2U = {ratio:.4}, dp/dz / HP = {:.4}, viscous force / pressure force = {:.4}",
+        grad / hp,
+        -visc / grad
+    );
 }
 
 #[test]

@@ -45,3 +45,74 @@ fn the_fluid_feels_the_falling_elements() {
         "Δp = {dp} Pa, buoyant weight {w} Pa"
     );
 }
+
+/// Downward speed of a lone sphere released at rest in still water after `t_s`, with added-mass
+/// coefficient `c_add`.
+fn lone_sphere_speed_after(c_add: f64, t_s: f64) -> f64 {
+    let set = vec![
+        "particles.shape=\"sphere\"".to_string(),
+        "particles.count=1".to_string(),
+        "particles.insert_z_min_m=0.06".to_string(),
+        "particles.insert_z_max_m=0.07".to_string(),
+        format!("fluid.added_mass_coefficient={c_add}"),
+    ];
+    let case = parse_case(CASE, "lone.toml", &set).unwrap();
+    let mut sim = Simulation::new(&case, 1).unwrap();
+    sim.advance((t_s / case.time.dem_dt_s).round() as u64);
+    -sim.dem.bodies.vel[0].z
+}
+
+#[test]
+fn added_mass_slows_the_start_of_a_released_sphere() {
+    // Released at rest, drag ≈ 0 for the first 2 ms (v ≈ 1 cm/s: drag / buoyant weight
+    // ≈ 2e-3), so a = g (ρ_p − ρ_f) / (ρ_p + C ρ_f): 5.30 m/s² with C = 0.5, 6.25 without.
+    // Tolerance 2 %.
+    let (rho_p, rho_f, g, t) = (2760.0, 1000.0, 9.81, 2e-3);
+    for c_add in [0.0, 0.5] {
+        let a = lone_sphere_speed_after(c_add, t) / t;
+        let want = g * (rho_p - rho_f) / (rho_p + c_add * rho_f);
+        println!("C = {c_add}: a = {a:.3} m/s², theory {want:.3}");
+        assert!(
+            (a / want - 1.0).abs() < 0.02,
+            "C = {c_add}: a = {a}, want {want}"
+        );
+    }
+}
+
+#[test]
+fn a_lone_sphere_settles_at_the_drag_curve_terminal_velocity() {
+    // One 4.8 mm Al sphere falling through still water in a wide (60 mm, d/D = 0.08) tube:
+    // Dallavalle's drag curve gives u_t ≈ 0.454 m/s (Re ≈ 2200; the paper quotes Re_t ≈ 2269).
+    // Tolerance 10 % (issue 3). Unresolved CFD-DEM wants cells of a few diameters: here 10 mm
+    // (2 d), where the sphere's own volume leaves ε ≈ 0.94 in its cell and Di Felice's
+    // ε^(2−χ) adds ≈ 10 % drag (u_t ≈ 4 % low). On 6 mm cells the sphere covers two cells
+    // and sees ε = 0.87: 0.396 m/s (−13 %); on cells smaller than the sphere the big-particle
+    // spreading gives ε ≈ 1 − 1/spread_porosity = 0.8 — the method's lone-particle limit.
+    let case_text = "[pipe]\ndiameter_m = 0.06\nlength_m = 0.4\n[particles]\nshape = \"sphere\"\ncount = 1\ninsert_z_min_m = 0.35\ninsert_z_max_m = 0.37\n[cfd]\ncells_across = 6\n[time]\nsettle_s = 2.0\nend_s = 2.0\n";
+    let case = parse_case(case_text, "terminal.toml", &[]).unwrap();
+    let mut sim = Simulation::new(&case, 1).unwrap();
+    let chunk = (0.01 / case.time.dem_dt_s).round() as u64;
+    let mut speeds = Vec::new();
+    while sim.dem.time_s < 0.6 && sim.dem.bodies.pos[0].z > 0.03 {
+        sim.advance(chunk);
+        speeds.push(-sim.dem.bodies.vel[0].z);
+    }
+    // Mean over the last 0.1 s (the speed has levelled off after ≈ 4 relaxation times).
+    let last = &speeds[speeds.len().saturating_sub(10)..];
+    let u_t = last.iter().sum::<f64>() / last.len() as f64;
+    let spread = last.iter().fold(0.0_f64, |m, v| m.max((v - u_t).abs()));
+    println!(
+        "terminal velocity {u_t:.4} m/s (± {spread:.4} over the last 0.1 s) after {:.2} s, drag curve 0.454",
+        sim.dem.time_s
+    );
+    let fl = sim.fluid.as_ref().unwrap();
+    let cells = fl.void_fraction.cells_of(0);
+    let eps_seen = cells
+        .iter()
+        .map(|&c| fl.void_fraction.eps[c as usize])
+        .sum::<f64>()
+        / cells.len() as f64;
+    println!("void fraction seen by the sphere: {eps_seen:.3}");
+    assert!((u_t / 0.454 - 1.0).abs() < 0.10, "u_t = {u_t} m/s");
+    assert!(spread < 0.02 * u_t, "still accelerating: {speeds:?}");
+}

@@ -165,6 +165,47 @@ impl Flow {
         ]
     }
 
+    /// Interstitial velocity at the centre of every cell (m/s).
+    pub fn cell_velocities(&self) -> Vec<[f64; 3]> {
+        (0..self.grid.len())
+            .map(|c| self.cell_velocity(c))
+            .collect()
+    }
+
+    /// Advection (u·∇)u and Laplacian ∇²u of cell-centre velocities `uc` at every cell centre
+    /// (1/s·m/s and 1/(m·s)), by central differences. Missing neighbours take ghost values:
+    /// across the pipe wall the linear extrapolation through 0 on the circle (as the
+    /// predictor), at the inlet the reflection about the inlet velocity, at the outlet the
+    /// cell's own value (zero gradient).
+    pub fn advection_and_laplacian(&self, uc: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let n = self.grid.len();
+        let inv_dx = 1.0 / self.grid.dx_m;
+        let inlet = [0.0, 0.0, self.w_inlet];
+        let mut adv = vec![[0.0; 3]; n];
+        let mut lap = vec![[0.0; 3]; n];
+        for c in 0..n {
+            let nbc = self.nb[c];
+            let me = uc[c];
+            let neighbour = |d: usize| -> [f64; 3] {
+                match (nbc[d], d) {
+                    (NONE, 0..=3) => me.map(|v| v * (1.0 - 1.0 / self.wall_theta[c][d])),
+                    (NONE, 4) => [0, 1, 2].map(|i| 2.0 * inlet[i] - me[i]),
+                    (NONE, _) => me,
+                    (x, _) => uc[x as usize],
+                }
+            };
+            for axis in 0..3 {
+                let (lo, hi) = (neighbour(2 * axis), neighbour(2 * axis + 1));
+                for i in 0..3 {
+                    let d1 = (hi[i] - lo[i]) * 0.5 * inv_dx;
+                    adv[c][i] += me[axis] * d1;
+                    lap[c][i] += (hi[i] - 2.0 * me[i] + lo[i]) * inv_dx * inv_dx;
+                }
+            }
+        }
+        (adv, lap)
+    }
+
     /// Pressure gradient ∂(p/ρ)/∂(x, y, z) at the centre of cell c (m/s²), central where both
     /// neighbours are fluid, one-sided otherwise (0 across the wall).
     pub fn pressure_gradient(&self, c: usize) -> [f64; 3] {
@@ -409,5 +450,47 @@ mod tests {
         for k in 1..f.grid.nz {
             assert!((f.flow_rate(k) / q0 - 1.0).abs() < 1e-8);
         }
+    }
+
+    #[test]
+    fn laplacian_and_advection_are_exact_on_quadratic_fields_away_from_the_wall() {
+        // u = (0.3 z, 0, w) with Poiseuille w = 2U(1 − r²/R²): ∇²w = −8U/R²; central
+        // differences are exact for quadratics, so cells whose six neighbours are all fluid
+        // must match to round-off (1e-9).
+        let grid = PipeGrid::new(0.0254, 0.03, 11);
+        let params = FlowParams {
+            density: 1000.0,
+            nu_m2_s: 1e-6,
+            dt_s: 1e-3,
+            pressure_tolerance: 1e-10,
+            theta_min: 0.1,
+        };
+        let f = Flow::new(grid, params);
+        let (u, r) = (0.1, f.grid.radius_m);
+        let uc: Vec<[f64; 3]> = (0..f.grid.len())
+            .map(|c| {
+                let [x, y, z] = f.grid.centre(c);
+                [0.3 * z, 0.0, 2.0 * u * (1.0 - (x * x + y * y) / (r * r))]
+            })
+            .collect();
+        let (adv, lap) = f.advection_and_laplacian(&uc);
+        let mut interior = 0;
+        for c in 0..f.grid.len() {
+            if f.nb[c].contains(&NONE) {
+                continue;
+            }
+            interior += 1;
+            let [x, _, z] = f.grid.centre(c);
+            let dwdx = -4.0 * u * x / (r * r);
+            // (u·∇)u: u_x ∂/∂x of (0.3 z, 0, w) → (0, 0, 0.3 z ∂w/∂x); w ∂/∂z → (0.3 w, 0, 0).
+            let w = uc[c][2];
+            let want_adv = [0.3 * w, 0.0, 0.3 * z * dwdx];
+            for i in 0..3 {
+                assert!((adv[c][i] - want_adv[i]).abs() < 1e-9, "adv {:?}", adv[c]);
+            }
+            assert!((lap[c][2] / (-8.0 * u / (r * r)) - 1.0).abs() < 1e-9);
+            assert!(lap[c][0].abs() < 1e-9 && lap[c][1].abs() < 1e-9);
+        }
+        assert!(interior > 100, "{interior} interior cells");
     }
 }

@@ -37,6 +37,10 @@ pub struct DemParams {
     pub skin_m: f64,
     /// Worker threads for the force loop (1 = serial). Same count → identical results.
     pub threads: usize,
+    /// Added-mass factor 1 + C ρ_f/ρ_p that divides every body's translational and angular
+    /// momentum update (LIGGGHTS `fix multisphere … CAddRhoFluid`; the fluid-acceleration
+    /// part C ρ_f V Du/Dt comes in the external force). Default 1: no fluid.
+    pub added_mass_factor: f64,
 }
 
 impl Default for DemParams {
@@ -53,6 +57,7 @@ impl Default for DemParams {
             },
             skin_m: 0.6e-3,
             threads: 1,
+            added_mass_factor: 1.0,
         }
     }
 }
@@ -333,8 +338,9 @@ impl DemState {
             });
         }
         let templates = &self.templates;
+        let inv_added = 1.0 / self.params.added_mass_factor;
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.kick_drift(templates, dt)
+            c.kick_drift(templates, dt, inv_added)
         });
     }
 
@@ -396,8 +402,9 @@ impl DemState {
             });
         }
         let (templates, scratch, g) = (&self.templates, &self.scratch, self.params.gravity);
+        let h_kick = h / self.params.added_mass_factor;
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.run(templates, scratch, g, h)
+            c.run(templates, scratch, g, h_kick)
         });
     }
 
@@ -513,8 +520,9 @@ struct BodyChunk<'a> {
 }
 
 impl BodyChunk<'_> {
-    fn kick_drift(&mut self, templates: &[ClumpTemplate], dt: f64) {
-        let h = 0.5 * dt;
+    /// `inv_added` = 1 / added-mass factor scales both half kicks.
+    fn kick_drift(&mut self, templates: &[ClumpTemplate], dt: f64, inv_added: f64) {
+        let h = 0.5 * dt * inv_added;
         for i in 0..self.vel.len() {
             // Local copies: reading back a just-stored Vector3 stalls store forwarding.
             let tpl = &templates[self.template[i] as usize];

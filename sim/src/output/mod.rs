@@ -1,5 +1,5 @@
 //! Run output (ARCHITECTURE.md §2, §4): RUN/elements.csv, spheres.csv, bed.csv,
-//! particles/*.vtp, run.pvd, case.toml (as resolved) and log.txt.
+//! particles/*.vtp, run.pvd, fluid/*.vti, fluid.pvd, case.toml (as resolved) and log.txt.
 //!
 //! The CSV tables are written to `NAME.part` while the run goes and renamed when it ends, so
 //! a finished table is never half-written; VTK files and run.pvd are each written atomically.
@@ -8,12 +8,13 @@ pub mod atomic;
 pub mod vtk;
 
 use crate::bed::BedMeasure;
+use crate::cfd::flow::Flow;
 use crate::dem::DemState;
 use atomic::{remove_stale_temporaries, write_atomic};
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
-use vtk::{pvd_document, vtp_document, VtpSphere};
+use vtk::{pvd_document, vti_document, vtp_document, VtiGrid, VtpSphere};
 
 pub const ELEMENTS_HEADER: &str =
     "frame,time_s,element,kind,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s,wx,wy,wz";
@@ -33,6 +34,8 @@ pub struct WriterState {
     pub bed_bytes: u64,
     /// run.pvd entries (time, relative path).
     pub pvd: Vec<(f64, String)>,
+    /// fluid.pvd entries (time, relative path).
+    pub fluid_pvd: Vec<(f64, String)>,
 }
 
 /// Writes one run directory.
@@ -43,6 +46,7 @@ pub struct RunWriter {
     spheres: Option<BufWriter<File>>,
     bed: BufWriter<File>,
     pvd: Vec<(f64, String)>,
+    fluid_pvd: Vec<(f64, String)>,
     frame: u64,
 }
 
@@ -74,6 +78,7 @@ impl RunWriter {
             },
             bed: open("bed.csv", BED_HEADER)?,
             pvd: Vec::new(),
+            fluid_pvd: Vec::new(),
             frame: 0,
         })
     }
@@ -110,6 +115,7 @@ impl RunWriter {
             dir.to_path_buf(),
             dir.join("checkpoint"),
             dir.join("particles"),
+            dir.join("fluid"),
         ] {
             remove_stale_temporaries(&d)?;
         }
@@ -126,6 +132,7 @@ impl RunWriter {
             },
             bed: reopen("bed.csv", state.bed_bytes)?,
             pvd: state.pvd.clone(),
+            fluid_pvd: state.fluid_pvd.clone(),
             frame: state.frame,
         })
     }
@@ -145,6 +152,7 @@ impl RunWriter {
             },
             bed_bytes: bytes(&mut self.bed)?,
             pvd: self.pvd.clone(),
+            fluid_pvd: self.fluid_pvd.clone(),
         })
     }
 
@@ -210,6 +218,48 @@ impl RunWriter {
         }
         self.frame += 1;
         Ok(())
+    }
+
+    /// Writes the fluid fields at time `t_s` as fluid/fluid_NNNNNN.vti (cell data: `fluid` 1
+    /// inside the pipe, 0 outside; `void_fraction`; interstitial `velocity` (m/s) at the
+    /// cell centre; dynamic `pressure` (Pa, 0 at the outlet)) and rewrites fluid.pvd.
+    pub fn write_fluid(&mut self, t_s: f64, flow: &Flow, density: f64) -> std::io::Result<()> {
+        let g = &flow.grid;
+        let n = g.n_across;
+        let total = n * n * g.nz;
+        let mut fluid = vec![0.0f32; total];
+        let mut eps = vec![0.0f32; total];
+        let mut vel = vec![0.0f32; 3 * total];
+        let mut pressure = vec![0.0f32; total];
+        for (c, &[i, j, k]) in g.cells.iter().enumerate() {
+            let at = (k as usize * n + j as usize) * n + i as usize;
+            fluid[at] = 1.0;
+            eps[at] = flow.eps[c] as f32;
+            let u = flow.cell_velocity(c);
+            for a in 0..3 {
+                vel[3 * at + a] = u[a] as f32;
+            }
+            pressure[at] = (flow.p[c] * density) as f32;
+        }
+        let doc = vti_document(&VtiGrid {
+            n: [n, n, g.nz],
+            dx_m: g.dx_m,
+            origin_m: [-g.radius_m, -g.radius_m, 0.0],
+            cell_arrays: vec![
+                ("fluid", 1, fluid),
+                ("void_fraction", 1, eps),
+                ("velocity", 3, vel),
+                ("pressure", 1, pressure),
+            ],
+        });
+        std::fs::create_dir_all(self.dir.join("fluid"))?;
+        let rel = format!("fluid/fluid_{:06}.vti", self.fluid_pvd.len());
+        write_atomic(&self.dir.join(&rel), doc.as_bytes())?;
+        self.fluid_pvd.push((t_s, rel));
+        write_atomic(
+            &self.dir.join("fluid.pvd"),
+            pvd_document(&self.fluid_pvd).as_bytes(),
+        )
     }
 
     /// Flushes the tables and gives them their final names.

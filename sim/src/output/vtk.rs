@@ -1,5 +1,6 @@
 //! ParaView output: particles as VTK XML PolyData (`.vtp`, one vertex per sphere with radius,
-//! element id and velocity) and the `run.pvd` collection that lists them by time.
+//! element id and velocity), the fluid as VTK XML ImageData (`.vti`, one cell per grid cell)
+//! and the `.pvd` collections that list them by time.
 
 use std::fmt::Write;
 
@@ -60,5 +61,44 @@ pub fn pvd_document(entries: &[(f64, String)]) -> String {
         );
     }
     s.push_str("</Collection>\n</VTKFile>\n");
+    s
+}
+
+/// The fluid grid as written to a `.vti` file: `n` cells along x, y, z of edge `dx_m` from
+/// `origin_m`, and cell arrays (name, components, values x-fastest, `n[0]·n[1]·n[2]·components`
+/// long).
+pub struct VtiGrid<'a> {
+    pub n: [usize; 3],
+    pub dx_m: f64,
+    pub origin_m: [f64; 3],
+    pub cell_arrays: Vec<(&'a str, usize, Vec<f32>)>,
+}
+
+/// The `.vti` document (ASCII, Float32 cell data) of a grid.
+pub fn vti_document(g: &VtiGrid) -> String {
+    let [nx, ny, nz] = g.n;
+    let values: usize = g.cell_arrays.iter().map(|a| a.2.len()).sum();
+    let mut s = String::with_capacity(400 + values * 12);
+    let _ = writeln!(
+        s,
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"0.1\" byte_order=\"LittleEndian\">\n\
+         <ImageData WholeExtent=\"0 {nx} 0 {ny} 0 {nz}\" Origin=\"{} {} {}\" Spacing=\"{d} {d} {d}\">\n\
+         <Piece Extent=\"0 {nx} 0 {ny} 0 {nz}\">\n<CellData>",
+        g.origin_m[0],
+        g.origin_m[1],
+        g.origin_m[2],
+        d = g.dx_m
+    );
+    for (name, comps, data) in &g.cell_arrays {
+        let _ = writeln!(
+            s,
+            "<DataArray type=\"Float32\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">"
+        );
+        for v in data {
+            let _ = write!(s, "{v} ");
+        }
+        s.push_str("\n</DataArray>\n");
+    }
+    s.push_str("</CellData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
     s
 }
