@@ -8,22 +8,27 @@
 //!    outline radius, a prior for beads seen from one side.
 //! 2. Candidates: gradient voting (fast radial symmetry) on the contrast plane (background
 //!    subtracted, beads positive). Every pixel with a strong gradient votes, with its capped
-//!    gradient magnitude, for the point one bead radius up its gradient; votes pile up at bead
-//!    centres whether or not the beads touch. Votes are splatted into a half-resolution
-//!    accumulator, smoothed with a separable binomial, and its local maxima kept at a minimum
-//!    separation (0.5 diameters by default: a bead of the second layer sits 0.58 d from the
-//!    front beads around it).
-//! 3. Sub-pixel refinement on the outline, not the interior: rays from the candidate; on each,
-//!    the sharp steps of the contrast (ramps such as a shaded bead's terminator are rejected);
-//!    where the outside is flat, the outline as a clean-step integral (exact for an
-//!    anti-aliased step of any height); a robust, strength-weighted least-squares circle with
-//!    the radius prior. Straight from the vote when that fit is clean; otherwise from the circle
-//!    through most candidate steps (a small Hough search round the vote). The specular
-//!    highlight and the shading lie inside the disc, so they do not bias the centre.
-//! 4. Quality: `mass` = background-subtracted brightness integrated over the disc (8-bit grey
-//!    levels × px), and the fraction of the rim that was seen.
+//!    gradient magnitude, for the points one bead radius up and down its gradient (a bead's
+//!    dark limb against a lit bead behind turns its outline's gradient outward); votes pile
+//!    up at bead centres whether or not the beads touch. Votes are splatted into a
+//!    half-resolution accumulator, smoothed with a separable binomial, and its local maxima
+//!    kept 0.2 d apart (beads at different depths overlap in the picture).
+//! 3. Sub-pixel refinement on the outline: rays from the candidate; on each, the sharp steps
+//!    of the contrast (ramps such as a shaded bead's terminator are rejected); where the
+//!    outside is flat, the outline as a clean-step integral (exact for an anti-aliased step of
+//!    any height); a robust, strength-weighted least-squares circle with the radius prior.
+//!    Straight from the vote when that fit is clean; otherwise from the circle of the movie's
+//!    outline radius through most candidate steps (a small Hough search round the vote).
+//! 4. Placement on the movie's bead template ([`crate::template`]): the median appearance of
+//!    the well-seen beads of the calibration frames, fitted (centre, gain, offset) by robust
+//!    Gauss–Newton over the disc from the outline fit (or the vote where the outline fit
+//!    failed). Pixels covered by another bead are outliers; a candidate whose disc matches on
+//!    less than 50 % (70 % without an outline fit) is dropped, and of detections closer than 0.3 d the better match is kept.
+//! 5. Quality: `mass` = background-subtracted brightness integrated over the disc (8-bit grey
+//!    levels × px), the fraction of the rim that was seen and of the disc that matched.
 
 use crate::camera::Polarity;
+use crate::template::{BeadTemplate, FitScratch};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -32,9 +37,12 @@ use rayon::prelude::*;
 pub struct DetectParams {
     /// Bead diameter in the picture (px). Paper: 4.8 mm × ≈ 6.9 px/mm ≈ 33 px (high-speed).
     pub diameter_px: f64,
-    /// Minimum centre-to-centre distance of two detections, in diameters (default 0.5: beads
-    /// at different depths overlap in the picture).
+    /// Minimum centre-to-centre distance of two detections, in diameters (default 0.3: a bead
+    /// half hidden behind a nearer one sits 0.4 d from it in the picture).
     pub min_separation: f64,
+    /// Minimum distance of two vote peaks, in diameters (default 0.2; each peak is refined
+    /// and duplicates are removed at `min_separation`).
+    pub vote_separation: f64,
     /// Rays cast to find the rim (default 32).
     pub rays: usize,
     /// Minimum fraction of the rays that must find the rim (default 0.25).
@@ -48,7 +56,8 @@ impl DetectParams {
     pub fn new(diameter_px: f64) -> Self {
         DetectParams {
             diameter_px,
-            min_separation: 0.5,
+            min_separation: 0.3,
+            vote_separation: 0.2,
             rays: 32,
             min_rim_fraction: 0.25,
             min_vote: 0.08,
@@ -73,6 +82,9 @@ pub struct Detection {
     pub radius: f64,
     /// Fraction of the rays that found the rim (0–1).
     pub rim_fraction: f64,
+    /// Fraction of the disc that agrees with the movie's bead template (0–1, about the
+    /// visible fraction; the rim fraction when there is no template).
+    pub match_fraction: f64,
 }
 
 /// What the detector knows about a movie: polarity, background profile, noise and contrast.
@@ -91,6 +103,8 @@ pub struct BeadModel {
     /// Apparent outline radius (px) of well-seen beads in the sample frames: a prior for beads
     /// whose rim is seen from one side only.
     pub rim_radius: f64,
+    /// The median bead's appearance (`None` when too few beads were well seen).
+    pub template: Option<BeadTemplate>,
 }
 
 impl BeadModel {
@@ -119,9 +133,11 @@ impl BeadModel {
             noise,
             vote_ref: 0.0,
             rim_radius: params.radius(),
+            template: None,
         };
         model.vote_ref = model.measure_vote_ref(frames, params);
         model.rim_radius = model.measure_rim_radius(frames, params);
+        model.template = model.measure_template(frames, params);
         Some(model)
     }
 
@@ -160,6 +176,39 @@ impl BeadModel {
         }
         peaks.sort_by(f32::total_cmp);
         peaks[peaks.len() * 4 / 5].max(floor)
+    }
+
+    /// The template from the well-seen beads of the sample frames (complete rims), realigned
+    /// once on the template itself.
+    fn measure_template(
+        &self,
+        frames: &[&Array2<f32>],
+        params: &DetectParams,
+    ) -> Option<BeadTemplate> {
+        let mut centres: Vec<Vec<(f64, f64)>> = frames
+            .par_iter()
+            .map_init(Workspace::default, |ws, f| {
+                ws.detect(f, self, params)
+                    .iter()
+                    .filter(|d| d.rim_fraction >= 0.75)
+                    .map(|d| (d.x, d.y))
+                    .collect()
+            })
+            .collect();
+        let mut t = BeadTemplate::build(frames, &centres, self.rim_radius)?;
+        for _ in 0..2 {
+            let mut s = FitScratch::default();
+            for (f, cs) in frames.iter().zip(centres.iter_mut()) {
+                *cs = cs
+                    .iter()
+                    .filter_map(|&c| t.fit(f, c, self.noise, 2.0, &mut s))
+                    .filter(|m| m.match_fraction >= 0.9)
+                    .map(|m| (m.x, m.y))
+                    .collect();
+            }
+            t = BeadTemplate::build(frames, &centres, self.rim_radius)?;
+        }
+        Some(t)
     }
 
     fn measure_rim_radius(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f64 {
@@ -241,6 +290,7 @@ fn choose_polarity(
             noise,
             vote_ref: 0.0,
             rim_radius: params.radius(),
+            template: None,
         };
         let floor = model.vote_floor(params);
         let mut total = 0.0f64;
@@ -285,6 +335,7 @@ pub struct Workspace {
     ray_c: Vec<(f64, f64)>,
     disc: Vec<(i32, i32)>,
     disc_r: f64,
+    fit: FitScratch,
 }
 
 impl Workspace {
@@ -365,6 +416,25 @@ impl Workspace {
                 self.acc[o + 1] += wgt * fu * (1.0 - fv);
                 self.acc[o + hw] += wgt * (1.0 - fu) * fv;
                 self.acc[o + hw + 1] += wgt * fu * fv;
+                // Also the other way: a bead's dark limb against a lit bead behind it turns
+                // its outline's gradient outward.
+                {
+                    let u = (x as f32 - k * ax - 0.5) * 0.5;
+                    let v = (y as f32 - k * ay - 0.5) * 0.5;
+                    if u < 0.0 || v < 0.0 {
+                        continue;
+                    }
+                    let (iu, iv) = (u as usize, v as usize);
+                    if iu + 1 >= hw || iv + 1 >= hh {
+                        continue;
+                    }
+                    let (fu, fv) = (u - iu as f32, v - iv as f32);
+                    let o = iv * hw + iu;
+                    self.acc[o] += wgt * (1.0 - fu) * (1.0 - fv);
+                    self.acc[o + 1] += wgt * fu * (1.0 - fv);
+                    self.acc[o + hw] += wgt * (1.0 - fu) * fv;
+                    self.acc[o + hw + 1] += wgt * fu * fv;
+                }
             }
         }
     }
@@ -436,7 +506,7 @@ impl Workspace {
             }
         }
         self.cands.sort_by(|p, q| q.2.total_cmp(&p.2));
-        let sep = params.min_separation * params.diameter_px;
+        let sep = params.vote_separation * params.diameter_px;
         suppress(&mut self.cands, sep, |c| (c.0, c.1));
     }
 
@@ -506,7 +576,22 @@ impl Workspace {
         if !(cx > -0.5 && cy > -0.5 && cx < w as f64 - 0.5 && cy < h as f64 - 0.5) {
             return None;
         }
-        let (ix, iy) = (cx.round() as i32, cy.round() as i32);
+        let mass = self.disc_mass(con, (cx, cy), radius);
+        Some(Detection {
+            x: cx,
+            y: cy,
+            mass,
+            radius: rho,
+            rim_fraction: inliers as f64 / n as f64,
+            match_fraction: inliers as f64 / n as f64,
+        })
+    }
+
+    /// Contrast summed over the disc of `radius` at `c` (8-bit grey levels × px).
+    fn disc_mass(&mut self, con: &Contrast, c: (f64, f64), radius: f64) -> f64 {
+        self.ensure_rays(params_rays(&self.ray_c), radius);
+        let (w, h) = (con.w, con.h);
+        let (ix, iy) = (c.0.round() as i32, c.1.round() as i32);
         let mut mass = 0.0f64;
         for &(dx, dy) in &self.disc {
             let (x, y) = (ix + dx, iy + dy);
@@ -514,13 +599,7 @@ impl Workspace {
                 mass += f64::from(con.data[y as usize * w + x as usize]);
             }
         }
-        Some(Detection {
-            x: cx,
-            y: cy,
-            mass: 255.0 * mass,
-            radius: rho,
-            rim_fraction: inliers as f64 / n as f64,
-        })
+        255.0 * mass
     }
 
     fn min_step(model: &BeadModel, params: &DetectParams) -> f64 {
@@ -556,7 +635,7 @@ impl Workspace {
                 },
             );
         }
-        consensus(&self.edges, (x0, y0), radius, &mut self.scratch)
+        consensus(&self.edges, (x0, y0), model.rim_radius, &mut self.scratch)
     }
 
     /// The rim fit from a circle: rays from its centre, on each the drop nearest the circle
@@ -659,6 +738,29 @@ impl Workspace {
     }
 }
 
+/// Rays already set up (32 when none yet): the disc alone is rebuilt for a new radius.
+fn params_rays(rays: &[(f64, f64)]) -> usize {
+    if rays.is_empty() {
+        32
+    } else {
+        rays.len()
+    }
+}
+
+/// Least share of its disc in which a bead must match the template (beads half hidden match
+/// on about half) …
+const MIN_MATCH: f64 = 0.5;
+/// … and when its outline fit failed (a vote alone also lands in the gaps between beads).
+const MIN_MATCH_NO_RIM: f64 = 0.7;
+
+/// The outline consensus tries radii within this (px) of the movie's outline radius: every
+/// bead has that radius in an orthographic picture, and smaller circles through a shaded
+/// bead's terminator or a bead behind would otherwise win.
+const CONSENSUS_RADIUS_PX: f32 = 0.6;
+
+/// How far (px) the template fit may move a bead from its outline fit or vote.
+const TEMPLATE_MOVE_PX: f64 = 6.0;
+
 /// A fit straight from the vote is kept when at least this fraction of the rays agree …
 const CLEAN_RAYS: f64 = 0.6;
 /// … with no run of rays longer than this fraction of the circle missing the rim …
@@ -731,8 +833,8 @@ fn consensus(
         return None;
     }
     const BIN: f32 = 0.25;
-    let r_lo = (0.8 * radius) as f32;
-    let nb = ((0.4 * radius) as f32 / BIN).ceil() as usize + 1;
+    let r_lo = radius as f32 - CONSENSUS_RADIUS_PX;
+    let nb = ((2.0 * CONSENSUS_RADIUS_PX) / BIN).ceil() as usize + 1;
     let inside_bins = (INSIDE_PX as f32 / BIN).round() as usize;
     let ConsensusScratch { ex, ey, bins, hist } = scratch;
     ex.clear();
@@ -1039,20 +1141,51 @@ impl Workspace {
             .candidates(img, model, params, Some(cap), threshold)
             .to_vec();
         let con = std::mem::take(&mut self.con);
+        let mut fit = std::mem::take(&mut self.fit);
         let mut found: Vec<(Detection, f32)> = cands
             .iter()
-            .filter_map(|&(x, y, v)| self.refine(&con, model, params, (x, y)).map(|d| (d, v)))
+            .filter_map(|&(x, y, v)| {
+                let rim = self.refine(&con, model, params, (x, y));
+                let Some(t) = &model.template else {
+                    return rim.map(|d| (d, v));
+                };
+                let start = rim.map_or((x, y), |d| (d.x, d.y));
+                let m = t.fit(img, start, model.noise, TEMPLATE_MOVE_PX, &mut fit)?;
+                let need = if rim.is_some() {
+                    MIN_MATCH
+                } else {
+                    MIN_MATCH_NO_RIM
+                };
+                (m.match_fraction >= need).then(|| {
+                    let mut d = rim.unwrap_or(Detection {
+                        x: m.x,
+                        y: m.y,
+                        mass: 0.0,
+                        radius: model.rim_radius,
+                        rim_fraction: 0.0,
+                        match_fraction: 0.0,
+                    });
+                    d.x = m.x;
+                    d.y = m.y;
+                    d.match_fraction = m.match_fraction;
+                    if d.mass == 0.0 {
+                        d.mass = self.disc_mass(&con, (m.x, m.y), params.radius());
+                    }
+                    (d, v)
+                })
+            })
             .collect();
         self.con = con;
-        // Two candidates may converge on one bead: keep the one with more rim seen.
+        self.fit = fit;
+        // Two candidates may converge on one bead: keep the one that fits it best.
         found.sort_by(|a, b| {
-            (b.0.rim_fraction, b.1)
-                .partial_cmp(&(a.0.rim_fraction, a.1))
+            (b.0.match_fraction, b.1)
+                .partial_cmp(&(a.0.match_fraction, a.1))
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         suppress(
             &mut found,
-            0.8 * params.min_separation * params.diameter_px,
+            params.min_separation * params.diameter_px,
             |d| (d.0.x, d.0.y),
         );
         let mut out: Vec<Detection> = found.into_iter().map(|d| d.0).collect();

@@ -17,6 +17,7 @@ pub mod preview;
 pub mod render;
 pub mod report;
 pub mod spheres;
+pub mod template;
 pub mod theta;
 pub mod tracker;
 pub mod tracks;

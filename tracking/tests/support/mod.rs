@@ -736,3 +736,25 @@ pub fn write_mjpeg_avi(path: &std::path::Path, frames: &[Array2<f32>], fps: u32)
     riff.extend(chunk(b"idx1", &idx));
     std::fs::write(path, chunk(b"RIFF", &riff)).expect("avi");
 }
+
+/// The rows of a renderer's `truth.csv` as scorer truth: velocity from m/s back to px/frame
+/// (the inverse of `Camera::velocity_to_tube`, linear in the image displacement).
+pub fn truth_of_rows(rows: &[fluidbed_tracking::truth::TruthRow], camera: &Camera) -> Vec<Truth> {
+    let (ax, tx) = camera.velocity_to_tube(1.0, 0.0);
+    let (ay, ty) = camera.velocity_to_tube(0.0, 1.0);
+    let det = ax * ty - ay * tx;
+    rows.iter()
+        .map(|r| {
+            let (u, v) = (r.u_m_s, r.v_m_s);
+            Truth {
+                frame: r.frame as usize,
+                id: r.particle as usize,
+                x: r.x,
+                y: r.y,
+                vx: (u * ty - v * ay) / det,
+                vy: (ax * v - tx * u) / det,
+                visible: r.visible_fraction,
+            }
+        })
+        .collect()
+}

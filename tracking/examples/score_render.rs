@@ -1,0 +1,56 @@
+//! Scores the tracker on a movie made by `fluidbed render --format png`: the movie directory's
+//! frames, camera.toml and truth.csv, with the synthetic tests' scorer (tests/support).
+//!
+//! `cargo run --release -p fluidbed-tracking --example score_render -- MOVIE_DIR [MIN_LENGTH]`
+
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use fluidbed_tracking::camera::Camera;
+use fluidbed_tracking::frames::open;
+use fluidbed_tracking::tracker::{run_in_memory, TrackerConfig};
+use std::path::PathBuf;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = PathBuf::from(
+        args.get(1)
+            .expect("usage: score_render MOVIE_DIR [MIN_LENGTH]"),
+    );
+    let cam = Camera::from_file(&dir.join("camera.toml")).expect("camera.toml");
+    let truth = fluidbed_tracking::truth::read(&dir.join("truth.csv")).expect("truth.csv");
+    let mut dec = open(&dir.join("frames")).expect("frames");
+    let mut frames = Vec::new();
+    while let Some(f) = dec.next_frame() {
+        frames.push(f.expect("frame").image);
+    }
+    let mut cfg = TrackerConfig::new(cam.clone());
+    cfg.polarity = Some(cam.polarity);
+    if let Some(n) = args.get(2) {
+        cfg.link.min_length = n.parse().expect("MIN_LENGTH");
+    }
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = env("SEP") {
+        cfg.detect.vote_separation = v;
+    }
+    if let Some(v) = env("FSEP") {
+        cfg.detect.min_separation = v;
+    }
+    if let Some(v) = env("RIM") {
+        cfg.detect.min_rim_fraction = v;
+    }
+    if let Some(v) = env("VOTE") {
+        cfg.detect.min_vote = v;
+    }
+    let t0 = std::time::Instant::now();
+    let out = run_in_memory(frames.iter().enumerate(), &cfg).expect("tracks");
+    let el = t0.elapsed().as_secs_f64();
+    let tr = support::truth_of_rows(&truth, &cam);
+    let d = cfg.detect.diameter_px;
+    let s = support::score(&tr, &support::obs_of_rows(&out.rows), &cam, 0.3 * d, 0.5);
+    println!("{} frames in {el:.2} s: {s}", frames.len());
+    if let Ok(path) = std::env::var("OUT") {
+        fluidbed_tracking::tracks::write_csv(std::path::Path::new(&path), &out.rows)
+            .expect("write tracks");
+    }
+}
