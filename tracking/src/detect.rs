@@ -164,7 +164,7 @@ impl BeadModel {
         let mut peaks: Vec<f32> = frames
             .par_iter()
             .map_init(Workspace::default, |ws, f| {
-                ws.candidates(f, self, params, None, floor)
+                ws.candidates(f, self, params, (None, true), floor)
                     .iter()
                     .map(|c| c.2)
                     .collect::<Vec<_>>()
@@ -282,6 +282,12 @@ fn choose_polarity(
     params: &DetectParams,
 ) -> Polarity {
     let mut ws = Workspace::default();
+    // Peaks half a diameter apart: a ring of votes round a bead of the wrong sign must not
+    // count as several beads.
+    let params = &DetectParams {
+        vote_separation: 0.5,
+        ..params.clone()
+    };
     let score = |polarity: Polarity, ws: &mut Workspace| {
         let model = BeadModel {
             polarity,
@@ -296,7 +302,7 @@ fn choose_polarity(
         let mut total = 0.0f64;
         for f in frames.iter().take(3) {
             let mut v: Vec<f32> = ws
-                .candidates(f, &model, params, None, floor)
+                .candidates(f, &model, params, (None, false), floor)
                 .iter()
                 .map(|c| c.2)
                 .collect();
@@ -340,24 +346,31 @@ pub struct Workspace {
 
 impl Workspace {
     /// Bead candidates `(x, y, vote)` with vote ≥ `threshold`, strongest first, at least the
-    /// minimum separation apart. `weight_cap` bounds one pixel's vote.
+    /// minimum separation apart. `weight_cap` bounds one pixel's vote; `both_ways` votes
+    /// down the gradient as well (not when choosing the polarity, which that would blind).
     fn candidates(
         &mut self,
         img: &Array2<f32>,
         model: &BeadModel,
         params: &DetectParams,
-        weight_cap: Option<f32>,
+        (weight_cap, both_ways): (Option<f32>, bool),
         threshold: f32,
     ) -> &[(f64, f64, f32)] {
         self.con.fill(img, model);
-        self.vote(model, params, weight_cap);
+        self.vote(model, params, weight_cap, both_ways);
         self.smooth(img.dim());
         self.peaks(img.dim(), params, threshold);
         &self.cands
     }
 
     /// Gradient voting (on the contrast plane) into the half-resolution accumulator.
-    fn vote(&mut self, model: &BeadModel, params: &DetectParams, cap: Option<f32>) {
+    fn vote(
+        &mut self,
+        model: &BeadModel,
+        params: &DetectParams,
+        cap: Option<f32>,
+        both_ways: bool,
+    ) {
         let (w, h) = (self.con.w, self.con.h);
         let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
         self.acc.clear();
@@ -418,7 +431,7 @@ impl Workspace {
                 self.acc[o + hw + 1] += wgt * fu * fv;
                 // Also the other way: a bead's dark limb against a lit bead behind it turns
                 // its outline's gradient outward.
-                {
+                if both_ways {
                     let u = (x as f32 - k * ax - 0.5) * 0.5;
                     let v = (y as f32 - k * ay - 0.5) * 0.5;
                     if u < 0.0 || v < 0.0 {
@@ -1138,7 +1151,7 @@ impl Workspace {
             .max(params.min_vote as f32 * model.vote_ref);
         let cap = model.rim_ref(params);
         let cands = self
-            .candidates(img, model, params, Some(cap), threshold)
+            .candidates(img, model, params, (Some(cap), true), threshold)
             .to_vec();
         let con = std::mem::take(&mut self.con);
         let mut fit = std::mem::take(&mut self.fit);
