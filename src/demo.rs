@@ -43,6 +43,18 @@ pub fn run(a: &DemoArgs) -> CliResult {
         sim.push("--set".into());
         sim.push(s.clone());
     }
+    // θ, tracked and direct, over the bed under its full flow (after settling and the inlet
+    // ramp), the same window for both: the settling fall is not a fluidized bed, and beads
+    // inserted at rest have θ = 0 (−120 dB) in the simulation but not in a measurement.
+    let resolved = fluidbed_sim::case_file::load_case(&case, &a.set)
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let from_s = resolved.time.settle_s
+        + if resolved.fluid.enabled {
+            resolved.fluid.ramp_s
+        } else {
+            0.0
+        };
+    let from = format!("{from_s}");
     let steps: Vec<(&str, Vec<String>)> = vec![
         ("simulate (CFD-DEM)", sim),
         (
@@ -67,6 +79,8 @@ pub fn run(a: &DemoArgs) -> CliResult {
                 &p("tracks.csv"),
                 "--out",
                 &p("analysis_tracked"),
+                "--from",
+                &from,
                 "--force",
             ]),
         ),
@@ -77,6 +91,8 @@ pub fn run(a: &DemoArgs) -> CliResult {
                 &p("run"),
                 "--out",
                 &p("analysis_direct"),
+                "--from",
+                &from,
                 "--force",
             ]),
         ),

@@ -34,6 +34,13 @@ pub struct ThetaArgs {
     /// Tube inner diameter D (mm), for the axes in D and the wall band.
     #[arg(long, default_value_t = 25.4)]
     pub tube_diameter_mm: f64,
+    /// Analyse from this time (s) [default: the first frame]. Tracked and direct θ compare
+    /// only over the same window.
+    #[arg(long)]
+    pub from: Option<f64>,
+    /// Analyse up to this time (s) [default: the last frame].
+    #[arg(long)]
+    pub to: Option<f64>,
     /// A bin is jammed while its mean speed stays below this (m/s).
     #[arg(long, default_value_t = 0.005)]
     pub jam_speed_m_s: f64,
@@ -97,12 +104,34 @@ pub fn run(a: &ThetaArgs) -> CliResult {
             })
             .collect()
     };
+    for (name, v) in [("--from", a.from), ("--to", a.to)] {
+        if v.is_some_and(|t| !t.is_finite()) {
+            return Err(CliError::Input(format!(
+                "{name}: expected a time in seconds, got {}",
+                v.unwrap_or_default()
+            )));
+        }
+    }
+    let (from_s, to_s) = (
+        a.from.unwrap_or(f64::NEG_INFINITY),
+        a.to.unwrap_or(f64::INFINITY),
+    );
+    // Half a microsecond of slack: frame times are sums of 1/fps steps.
+    let samples: Vec<Sample> = samples
+        .into_iter()
+        .filter(|s| s.time_s >= from_s - 5e-7 && s.time_s <= to_s + 5e-7)
+        .collect();
     if samples.is_empty() {
         return Err(CliError::Input(format!(
-            "{}: no tracked beads{}",
+            "{}: no tracked beads{}{}",
             a.tracks.display(),
             if a.wall_band_mm.is_some() {
                 " inside --wall-band-mm"
+            } else {
+                ""
+            },
+            if a.from.is_some() || a.to.is_some() {
+                " between --from and --to"
             } else {
                 ""
             }

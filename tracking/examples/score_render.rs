@@ -39,10 +39,16 @@ fn main() {
     if let Some(v) = env("RIM") {
         cfg.detect.min_rim_fraction = v;
     }
+    if let Some(v) = env("MATCH") {
+        cfg.detect.min_match = v;
+    }
     if let Some(v) = env("VOTE") {
         cfg.detect.min_vote = v;
     }
     let t0 = std::time::Instant::now();
+    if let Some(v) = env("GATE") {
+        cfg.link.max_disp_px = v;
+    }
     let out = run_in_memory(frames.iter().enumerate(), &cfg).expect("tracks");
     let el = t0.elapsed().as_secs_f64();
     let tr = support::truth_of_rows(&truth, &cam);

@@ -49,6 +49,10 @@ pub struct DetectParams {
     pub min_rim_fraction: f64,
     /// Minimum vote, as a fraction of a typical bead's vote (default 0.08).
     pub min_vote: f64,
+    /// Least share of its disc in which a bead must match the movie's bead template (default
+    /// 0.5: beads half hidden match on about half; 0.2 more without an outline fit, since a
+    /// vote alone also lands in the gaps between beads).
+    pub min_match: f64,
 }
 
 impl DetectParams {
@@ -61,6 +65,7 @@ impl DetectParams {
             rays: 32,
             min_rim_fraction: 0.25,
             min_vote: 0.08,
+            min_match: 0.5,
         }
     }
 
@@ -201,7 +206,7 @@ impl BeadModel {
             for (f, cs) in frames.iter().zip(centres.iter_mut()) {
                 *cs = cs
                     .iter()
-                    .filter_map(|&c| t.fit(f, c, self.noise, 2.0, &mut s))
+                    .filter_map(|&c| t.fit(f, c, self.noise, 2.0, (&[], 0.0), &mut s))
                     .filter(|m| m.match_fraction >= 0.9)
                     .map(|m| (m.x, m.y))
                     .collect();
@@ -760,11 +765,12 @@ fn params_rays(rays: &[(f64, f64)]) -> usize {
     }
 }
 
-/// Least share of its disc in which a bead must match the template (beads half hidden match
-/// on about half) …
-const MIN_MATCH: f64 = 0.5;
-/// … and when its outline fit failed (a vote alone also lands in the gaps between beads).
-const MIN_MATCH_NO_RIM: f64 = 0.7;
+/// A bead refitted behind nearer ones may match this much less of its disc: the nearer
+/// discs are masked with their anti-aliased ring.
+const BEHIND_SLACK: f64 = 0.1;
+
+/// Extra share of the disc a candidate must match when its outline fit failed.
+const NO_RIM_MATCH: f64 = 0.2;
 
 /// The outline consensus tries radii within this (px) of the movie's outline radius: every
 /// bead has that radius in an orthographic picture, and smaller circles through a shaded
@@ -1163,12 +1169,15 @@ impl Workspace {
                     return rim.map(|d| (d, v));
                 };
                 let start = rim.map_or((x, y), |d| (d.x, d.y));
-                let m = t.fit(img, start, model.noise, TEMPLATE_MOVE_PX, &mut fit)?;
-                let need = if rim.is_some() {
-                    MIN_MATCH
-                } else {
-                    MIN_MATCH_NO_RIM
-                };
+                let m = t.fit(
+                    img,
+                    start,
+                    model.noise,
+                    TEMPLATE_MOVE_PX,
+                    (&[], 0.0),
+                    &mut fit,
+                )?;
+                let need = params.min_match + if rim.is_some() { 0.0 } else { NO_RIM_MATCH };
                 (m.match_fraction >= need).then(|| {
                     let mut d = rim.unwrap_or(Detection {
                         x: m.x,
@@ -1202,8 +1211,53 @@ impl Workspace {
             |d| (d.0.x, d.0.y),
         );
         let mut out: Vec<Detection> = found.into_iter().map(|d| d.0).collect();
+        if let Some(t) = &model.template {
+            out = self.behind_front_beads(img, model, params, t, out);
+        }
         out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
         out
+    }
+
+    /// Depth order: best matches first (nothing covers them); a bead overlapping one kept
+    /// before it lies behind it and is refitted on what it shows outside the nearer discs,
+    /// kept only if that still matches enough. Without this a bead mostly hidden borrows the
+    /// shading of the one in front and its position wanders from frame to frame.
+    fn behind_front_beads(
+        &mut self,
+        img: &Array2<f32>,
+        model: &BeadModel,
+        params: &DetectParams,
+        t: &BeadTemplate,
+        by_match: Vec<Detection>,
+    ) -> Vec<Detection> {
+        let r = model.rim_radius;
+        let mut kept: Vec<Detection> = Vec::with_capacity(by_match.len());
+        let mut front: Vec<(f64, f64)> = Vec::new();
+        for mut d in by_match {
+            front.clear();
+            front.extend(
+                kept.iter()
+                    .filter(|k| (k.x - d.x).hypot(k.y - d.y) < 2.0 * r - 1.0)
+                    .map(|k| (k.x, k.y)),
+            );
+            if front.is_empty() {
+                kept.push(d);
+                continue;
+            }
+            let m = t.fit(
+                img,
+                (d.x, d.y),
+                model.noise,
+                0.25 * r,
+                (&front, r + 0.5),
+                &mut self.fit,
+            );
+            if let Some(m) = m.filter(|m| m.match_fraction >= params.min_match - BEHIND_SLACK) {
+                (d.x, d.y, d.match_fraction) = (m.x, m.y, m.match_fraction);
+                kept.push(d);
+            }
+        }
+        kept
     }
 }
 

@@ -143,15 +143,20 @@ impl BeadTemplate {
     }
 
     /// Fits the template to the bead near `start` in `img`; `None` when the fit diverges or
-    /// moves more than `max_move_px`. `noise` is the frames' noise σ (0–1 grey).
+    /// moves more than `max_move_px`. `noise` is the frames' noise σ (0–1 grey). Pixels
+    /// within `front.1` px of a centre in `front.0` (beads in front of this one) are not
+    /// fitted and count as unmatched.
     pub fn fit(
         &self,
         img: &Array2<f32>,
         start: (f64, f64),
         noise: f32,
         max_move_px: f64,
+        front: (&[(f64, f64)], f64),
         s: &mut FitScratch,
     ) -> Option<TemplateFit> {
+        let (front, front_r) = front;
+        let front_r2 = front_r * front_r;
         let (h, w) = img.dim();
         let (mut cx, mut cy) = start;
         let (mut a, mut b) = (1.0f64, 0.0f64);
@@ -174,6 +179,13 @@ impl BeadTemplate {
                     }
                     disc += 1;
                     if px < 0 || py < 0 || px >= w as i64 || py >= h as i64 {
+                        continue;
+                    }
+                    let (fx, fy) = (px as f64, py as f64);
+                    if front
+                        .iter()
+                        .any(|&(ox, oy)| (fx - ox) * (fx - ox) + (fy - oy) * (fy - oy) < front_r2)
+                    {
                         continue;
                     }
                     let (t, tx, ty) = self.eval(qx, qy);
