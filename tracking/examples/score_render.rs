@@ -19,10 +19,23 @@ fn main() {
     );
     let cam = Camera::from_file(&dir.join("camera.toml")).expect("camera.toml");
     let truth = fluidbed_tracking::truth::read(&dir.join("truth.csv")).expect("truth.csv");
-    let mut dec = open(&dir.join("frames")).expect("frames");
+    let frames_dir = dir.join("frames");
+    let input = if frames_dir.is_dir() {
+        frames_dir
+    } else {
+        dir.join("movie.avi")
+    };
+    let mut dec = open(&input).expect("frames");
+    let limit: usize = std::env::var("FRAMES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(usize::MAX);
     let mut frames = Vec::new();
     while let Some(f) = dec.next_frame() {
         frames.push(f.expect("frame").image);
+        if frames.len() >= limit {
+            break;
+        }
     }
     let mut cfg = TrackerConfig::new(cam.clone());
     cfg.polarity = Some(cam.polarity);
@@ -51,6 +64,16 @@ fn main() {
     }
     let out = run_in_memory(frames.iter().enumerate(), &cfg).expect("tracks");
     let el = t0.elapsed().as_secs_f64();
+    let m = &out.model;
+    eprintln!(
+        "model: noise {:.4} vote_ref {:.3} rim_radius {:.2} template {}",
+        m.noise,
+        m.vote_ref,
+        m.rim_radius,
+        m.template.is_some()
+    );
+    let n = frames.len() as u64;
+    let truth: Vec<_> = truth.into_iter().filter(|r| r.frame < n).collect();
     let tr = support::truth_of_rows(&truth, &cam);
     let d = cfg.detect.diameter_px;
     let s = support::score(&tr, &support::obs_of_rows(&out.rows), &cam, 0.3 * d, 0.5);

@@ -166,6 +166,7 @@ impl BeadModel {
 
     fn measure_vote_ref(&self, frames: &[&Array2<f32>], params: &DetectParams) -> f32 {
         let floor = self.vote_floor(params);
+
         let mut peaks: Vec<f32> = frames
             .par_iter()
             .map_init(Workspace::default, |ws, f| {
@@ -250,7 +251,9 @@ fn noise_level(img: &Array2<f32>) -> f32 {
     }
     let mid = d.len() / 2;
     let (_, m, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
-    (1.4826 * *m / 6f32.sqrt()).max(0.25 / 255.0)
+    // At least 1 grey level: compressed video (MJPEG) flattens the noise of most blocks, and
+    // a smaller σ would turn every block edge into a bead rim.
+    (1.4826 * *m / 6f32.sqrt()).max(1.0 / 255.0)
 }
 
 /// The tube's background profile across the picture: per transverse line, a low (bright beads)
