@@ -17,7 +17,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The run: settling shortened to 0.2 s and the inlet ramp to 0.1 s (the demo's are 0.3 s),
-/// 0.7 s in all: the beads fall, land and sit in the flow.
+/// 0.7 s in all: the beads fall, land and move in the flow. 13 cells across (the demo's 9
+/// lock the bed: the wall layer then barely moves, θ ≈ −50 to −78 dB depending on tiny
+/// changes of the forces — below the tracker's noise floor of ≈ −48 dB, so no comparison).
 fn run_dir() -> &'static Path {
     static RUN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     &RUN.get_or_init(|| {
@@ -37,6 +39,8 @@ fn run_dir() -> &'static Path {
             "time.settle_s=0.2",
             "--set",
             "fluid.ramp_s=0.1",
+            "--set",
+            "cfd.cells_across=13",
         ]);
         assert!(o.status.success(), "{}", common::stderr(&o));
         (tmp, run)
@@ -109,9 +113,9 @@ fn mean_theta_db(input: &Path, from_s: f64) -> f64 {
 }
 
 /// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99.
-/// Reached here (docs/tracking.md): all but recall, which is 0.975 bright and 0.955 dark
+/// Reached here (docs/tracking.md): all but recall, which is 0.964 bright and 0.974 dark
 /// (beads 50–60 % visible behind nearer ones are the ones missed); the recall bounds below
-/// are those figures less 0.005 — the issue's 0.99 is not met yet.
+/// are those figures rounded down — the issue's 0.99 is not met yet.
 const MIN_PRECISION: f64 = 0.99;
 const MAX_RMS_PX: f64 = 0.3;
 const MIN_LINK_ACCURACY: f64 = 0.99;
@@ -133,34 +137,41 @@ fn check(polarity: &str, min_recall: f64) {
 
 #[test]
 fn rendered_run_bright_is_tracked() {
-    check("bright", 0.97);
+    check("bright", 0.96);
 }
 
 #[test]
 fn rendered_run_dark_is_tracked() {
-    check("dark", 0.95);
+    check("dark", 0.97);
 }
 
 /// Issue 7: θ from the tracks against θ from the run's wall layer (spheres touching the wall
 /// on the camera's side, their simulated velocities), the same bins and time window: from
 /// 0.4 s, once the bed has landed (before, the beads the camera sees — every bead at least
 /// half visible, the wall layer and the ones seen between them — fall differently from the
-/// wall layer alone, by up to 15 dB a frame, which no tracker can change). Target 1 dB;
-/// reached 0.7 dB dark, 1.5 dB bright (bound 2 dB: the issue's 1 dB is not met for bright).
+/// wall layer alone, by up to 15 dB a frame, which no tracker can change). Target 1 dB; on
+/// this moving bed (direct θ ≈ −40 dB) the tracked θ is ≈ 1.5 dB high: the velocity error
+/// (≈ 0.013 m/s RMS, from 0.1–0.2 px position noise through a 1-frame Gaussian-derivative
+/// kernel) is comparable to the wall layer's fluctuations. Bound 2 dB: the issue's 1 dB is
+/// not met.
 #[test]
 fn tracked_theta_matches_direct_on_the_wall_layer() {
     let from_s = 0.4;
     let direct = mean_theta_db(run_dir(), from_s);
-    for (polarity, max_db) in [("dark", 1.0), ("bright", 2.0)] {
+    let mut differences = vec![];
+    for polarity in ["dark", "bright"] {
         let (_dir, tracks) = render_and_track(polarity);
         let tracked = mean_theta_db(&tracks, from_s);
         println!(
             "{polarity}: mean 10 log θ tracked {tracked:.2} dB, direct {direct:.2} dB, difference {:+.2} dB",
             tracked - direct
         );
+        differences.push((polarity, tracked - direct));
+    }
+    for (polarity, diff_db) in differences {
         assert!(
-            (tracked - direct).abs() <= max_db,
-            "{polarity}: tracked {tracked} dB vs direct {direct} dB"
+            diff_db.abs() <= 2.0,
+            "{polarity}: tracked − direct = {diff_db} dB"
         );
     }
 }

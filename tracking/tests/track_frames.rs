@@ -173,10 +173,19 @@ fn tracks_continue_across_a_corrupt_frame() {
     let mut spec = support::SceneSpec::high_speed(fluidbed_tracking::camera::Polarity::Bright);
     spec.frames = 12;
     let scene = support::Scene::new(spec);
-    let (frames, _) = scene.render_all();
+    let (frames, truth) = scene.render_all();
     let dir = tempfile::tempdir().unwrap();
     support::write_png_frames(dir.path(), &frames);
     std::fs::write(dir.path().join("frame_00005.png"), b"not a png").unwrap();
+    // Beads at least half visible in frames 4 and 6 (those the tracker must follow).
+    let seen = |f: usize| -> std::collections::HashSet<usize> {
+        truth
+            .iter()
+            .filter(|b| b.frame == f && b.visible >= 0.5)
+            .map(|b| b.id)
+            .collect()
+    };
+    let both = seen(4).intersection(&seen(6)).count();
     let cfg = TrackerConfig::new(scene.camera.clone());
     let mut warnings = Vec::new();
     let out = tracker::run(frames::open(dir.path()).unwrap(), &cfg, &mut |e| {
@@ -193,9 +202,13 @@ fn tracks_continue_across_a_corrupt_frame() {
         .iter()
         .filter(|t| t.points.iter().any(|p| p.frame == 4) && t.points.iter().any(|p| p.frame == 6))
         .count();
+    // 98 % of them (the tracker's recall on this scene is ≥ 0.99 per frame).
     assert!(
-        spanning >= 100,
-        "only {spanning} tracks span the skipped frame"
+        spanning as f64 >= 0.98 * both as f64,
+        "only {spanning} tracks span the skipped frame, of {both} beads seen in frames 4 and 6"
+    );
+    println!(
+        "{spanning} tracks span the skipped frame; {both} beads ≥ 50 % visible in frames 4 and 6"
     );
     assert!(out.rows.iter().all(|r| r.frame != 5));
 }
