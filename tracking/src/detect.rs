@@ -421,40 +421,18 @@ impl Workspace {
                 let (ax, ay) = (gx[x], gy[x]);
                 let g = g2.sqrt();
                 let k = rv / g;
+                let wgt = g.min(cap);
                 let u = (x as f32 + k * ax - 0.5) * 0.5;
                 let v = (y as f32 + k * ay - 0.5) * 0.5;
-                if u < 0.0 || v < 0.0 {
+                if !splat(&mut self.acc, (hw, hh), (u, v), wgt) {
                     continue;
                 }
-                let (iu, iv) = (u as usize, v as usize);
-                if iu + 1 >= hw || iv + 1 >= hh {
-                    continue;
-                }
-                let (fu, fv) = (u - iu as f32, v - iv as f32);
-                let wgt = g.min(cap);
-                let o = iv * hw + iu;
-                self.acc[o] += wgt * (1.0 - fu) * (1.0 - fv);
-                self.acc[o + 1] += wgt * fu * (1.0 - fv);
-                self.acc[o + hw] += wgt * (1.0 - fu) * fv;
-                self.acc[o + hw + 1] += wgt * fu * fv;
                 // Also the other way: a bead's dark limb against a lit bead behind it turns
                 // its outline's gradient outward.
                 if both_ways {
                     let u = (x as f32 - k * ax - 0.5) * 0.5;
                     let v = (y as f32 - k * ay - 0.5) * 0.5;
-                    if u < 0.0 || v < 0.0 {
-                        continue;
-                    }
-                    let (iu, iv) = (u as usize, v as usize);
-                    if iu + 1 >= hw || iv + 1 >= hh {
-                        continue;
-                    }
-                    let (fu, fv) = (u - iu as f32, v - iv as f32);
-                    let o = iv * hw + iu;
-                    self.acc[o] += wgt * (1.0 - fu) * (1.0 - fv);
-                    self.acc[o + 1] += wgt * fu * (1.0 - fv);
-                    self.acc[o + hw] += wgt * (1.0 - fu) * fv;
-                    self.acc[o + hw + 1] += wgt * fu * fv;
+                    splat(&mut self.acc, (hw, hh), (u, v), wgt);
                 }
             }
         }
@@ -1267,6 +1245,26 @@ impl Workspace {
 /// Detects the beads of one frame with fresh buffers (see [`Workspace::detect`] to reuse them).
 pub fn detect(img: &Array2<f32>, model: &BeadModel, params: &DetectParams) -> Vec<Detection> {
     Workspace::default().detect(img, model, params)
+}
+
+/// Adds `wgt` bilinearly at the half-resolution point (u, v) of the `hw × hh` accumulator;
+/// false (nothing added) when the point falls off it.
+#[inline]
+fn splat(acc: &mut [f32], (hw, hh): (usize, usize), (u, v): (f32, f32), wgt: f32) -> bool {
+    if u < 0.0 || v < 0.0 {
+        return false;
+    }
+    let (iu, iv) = (u as usize, v as usize);
+    if iu + 1 >= hw || iv + 1 >= hh {
+        return false;
+    }
+    let (fu, fv) = (u - iu as f32, v - iv as f32);
+    let o = iv * hw + iu;
+    acc[o] += wgt * (1.0 - fu) * (1.0 - fv);
+    acc[o + 1] += wgt * fu * (1.0 - fv);
+    acc[o + hw] += wgt * (1.0 - fu) * fv;
+    acc[o + hw + 1] += wgt * fu * fv;
+    true
 }
 
 #[cfg(test)]
