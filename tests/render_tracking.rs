@@ -17,9 +17,10 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The run: settling shortened to 0.2 s and the inlet ramp to 0.1 s (the demo's are 0.3 s),
-/// 0.7 s in all: the beads fall, land and move in the flow. 13 cells across (the demo's 9
-/// lock the bed: the wall layer then barely moves, θ ≈ −50 to −78 dB depending on tiny
-/// changes of the forces — below the tracker's noise floor of ≈ −48 dB, so no comparison).
+/// 0.7 s in all: the beads fall, land and move in the flow. 13 cells across, as the demo
+/// case (9 lock the bed: the wall layer then barely moves, θ ≈ −50 to −78 dB depending on
+/// tiny changes of the forces — below the tracker's noise floor of ≈ −48 dB, so no
+/// comparison); set here too so the test keeps its bed if the demo's grid changes.
 fn run_dir() -> &'static Path {
     static RUN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     &RUN.get_or_init(|| {
