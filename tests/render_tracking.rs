@@ -117,23 +117,12 @@ fn mean_theta_db(input: &Path, from_s: f64) -> f64 {
 /// Reached here (docs/tracking.md): all but recall, which is 0.964 bright and 0.974 dark
 /// (beads 50–60 % visible behind nearer ones are the ones missed); the recall bounds below
 /// are those figures rounded down — the 0.99 is not met yet.
-const MIN_PRECISION: f64 = 0.99;
-const MAX_RMS_PX: f64 = 0.3;
-const MIN_LINK_ACCURACY: f64 = 0.99;
-
 fn check(polarity: &str, min_recall: f64) {
     let (dir, tracks) = render_and_track(polarity);
     let s = score_of(dir.path(), &tracks);
     println!("rendered run, high-speed, {polarity}: {s}");
     assert!(s.truth > 5000, "too few truth beads: {}", s.truth);
-    assert!(s.recall >= min_recall, "recall {}", s.recall);
-    assert!(s.precision >= MIN_PRECISION, "precision {}", s.precision);
-    assert!(s.rms_px <= MAX_RMS_PX, "RMS {} px", s.rms_px);
-    assert!(
-        s.link_accuracy >= MIN_LINK_ACCURACY,
-        "link accuracy {}",
-        s.link_accuracy
-    );
+    s.assert_meets(min_recall);
 }
 
 #[test]

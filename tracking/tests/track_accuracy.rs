@@ -10,13 +10,10 @@ mod support;
 
 use fluidbed_tracking::camera::Polarity;
 use fluidbed_tracking::tracker::{run_in_memory, TrackerConfig};
-use support::{obs_of_rows, score, Bead, Scene, SceneSpec, Score};
+use support::{obs_of_rows, score, Bead, Scene, SceneSpec, Score, MAX_RMS_PX};
 
-/// Acceptance thresholds (issue 6).
+/// Acceptance recall (issue 6; the other thresholds are `support`'s).
 const MIN_RECALL: f64 = 0.99;
-const MIN_PRECISION: f64 = 0.99;
-const MAX_RMS_PX: f64 = 0.3;
-const MIN_LINK_ACCURACY: f64 = 0.99;
 
 fn track_scene(spec: SceneSpec) -> (Score, Polarity) {
     let scene = Scene::new(spec);
@@ -33,14 +30,7 @@ fn check_high_speed(polarity: Polarity) {
     let (s, found) = track_scene(spec);
     println!("high-speed {polarity:?}, {} frames: {s}", spec.frames);
     assert_eq!(found, polarity, "polarity auto-detection");
-    assert!(s.recall >= MIN_RECALL, "recall {}", s.recall);
-    assert!(s.precision >= MIN_PRECISION, "precision {}", s.precision);
-    assert!(s.rms_px <= MAX_RMS_PX, "RMS {} px", s.rms_px);
-    assert!(
-        s.link_accuracy >= MIN_LINK_ACCURACY,
-        "link accuracy {}",
-        s.link_accuracy
-    );
+    s.assert_meets(MIN_RECALL);
     // Partly hidden beads are in the figures above; on their own they must be located as
     // well, and nearly all found (documented in docs/tracking.md).
     let (n_occ, occ_recall, occ_rms) = s.occluded;

@@ -396,6 +396,11 @@ pub struct Obs {
     pub v: f64,
 }
 
+/// Issue 6's acceptance thresholds besides recall (each test states its recall bound).
+pub const MIN_PRECISION: f64 = 0.99;
+pub const MAX_RMS_PX: f64 = 0.3;
+pub const MIN_LINK_ACCURACY: f64 = 0.99;
+
 /// Accuracy against the truth.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Score {
@@ -424,6 +429,25 @@ pub struct Score {
     pub speed_rms: f64,
     /// Distinct tracks per scored truth bead (1 = no fragmentation).
     pub tracks_per_bead: f64,
+}
+
+impl Score {
+    /// Panics unless recall ≥ `min_recall` and precision, RMS and link accuracy meet issue 6's
+    /// thresholds ([`MIN_PRECISION`], [`MAX_RMS_PX`], [`MIN_LINK_ACCURACY`]).
+    pub fn assert_meets(&self, min_recall: f64) {
+        assert!(self.recall >= min_recall, "recall {}", self.recall);
+        assert!(
+            self.precision >= MIN_PRECISION,
+            "precision {}",
+            self.precision
+        );
+        assert!(self.rms_px <= MAX_RMS_PX, "RMS {} px", self.rms_px);
+        assert!(
+            self.link_accuracy >= MIN_LINK_ACCURACY,
+            "link accuracy {}",
+            self.link_accuracy
+        );
+    }
 }
 
 impl std::fmt::Display for Score {
