@@ -1,25 +1,13 @@
 //! `fluidbed bench dem`: the LIGGGHTS reference benchmarks run by fluidbed and, when the
 //! `liggghts` binary is installed, by LIGGGHTS in the same invocation, side by side.
 
+use super::which;
 use crate::error::{CliError, CliResult};
-use clap::{Args, Subcommand};
+use clap::Args;
 use fluidbed_sim::bench::{BenchResult, SettleBench};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-
-#[derive(Debug, Args)]
-pub struct BenchArgs {
-    #[command(subcommand)]
-    pub which: BenchWhich,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum BenchWhich {
-    /// DEM: in.settle600 (600 spheres) and in.settle300duos (300 duos), µs per step in the
-    /// settled state, against LIGGGHTS serial and `mpirun -np 2` when available.
-    Dem(DemBenchArgs),
-}
 
 #[derive(Debug, Args)]
 pub struct DemBenchArgs {
@@ -47,12 +35,6 @@ pub struct DemBenchArgs {
     pub trios: bool,
 }
 
-pub fn run(args: &BenchArgs) -> CliResult {
-    match &args.which {
-        BenchWhich::Dem(a) => dem(a),
-    }
-}
-
 /// LIGGGHTS' figures from its log: µs/step of the last run and the settled z_max, z_mean.
 #[derive(Debug, Clone, Copy)]
 struct Reference {
@@ -63,7 +45,7 @@ struct Reference {
     z_mean_m: Option<f64>,
 }
 
-fn dem(a: &DemBenchArgs) -> CliResult {
+pub fn run(a: &DemBenchArgs) -> CliResult {
     let have_liggghts = !a.no_reference && which("liggghts");
     let have_mpi = have_liggghts && which("mpirun");
     println!(
@@ -174,11 +156,6 @@ fn dem(a: &DemBenchArgs) -> CliResult {
         }
     }
     Ok(())
-}
-
-fn which(bin: &str) -> bool {
-    std::env::var_os("PATH")
-        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(bin).is_file()))
 }
 
 fn liggghts(input: &Path, np: usize, steps: u64, timed: u64) -> Result<Reference, String> {
