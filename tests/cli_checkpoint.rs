@@ -227,4 +227,10 @@ fn bad_resumes_exit_2_with_a_clear_message() {
     );
     std::fs::write(run.join("checkpoint/state.bin"), b"garbage").unwrap();
     fails(&["simulate", "--resume", r], "not a fluidbed checkpoint");
+    // A checkpoint of the previous format (before the multigrid pressure operator).
+    std::fs::write(run.join("checkpoint/state.bin"), b"fluidbed-ckpt-3\n...").unwrap();
+    fails(
+        &["simulate", "--resume", r],
+        "expected the header \"fluidbed-ckpt-4\"",
+    );
 }

@@ -10,8 +10,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// First bytes of a checkpoint file: format name and version (raised whenever the state
-/// layout changes: 2 added `cfd.spread_porosity`, 3 the added mass and viscous force).
-const MAGIC: &[u8; 16] = b"fluidbed-ckpt-3\n";
+/// layout changes: 2 added `cfd.spread_porosity`, 3 the added mass and viscous force, 4 the
+/// multigrid hierarchy of the pressure operator).
+const MAGIC: &[u8; 16] = b"fluidbed-ckpt-4\n";
 
 /// What a checkpoint holds.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -69,7 +70,7 @@ pub fn load(run_dir: &Path) -> Result<Option<Checkpoint>, String> {
     };
     let Some(body) = bytes.strip_prefix(MAGIC.as_slice()) else {
         return Err(format!(
-            "{}: not a fluidbed checkpoint of format 2 (expected the header {:?}; a checkpoint is read only by a fluidbed of the same format)",
+            "{}: not a fluidbed checkpoint of this format (expected the header {:?}; a checkpoint is read only by a fluidbed of the same format)",
             path.display(),
             String::from_utf8_lossy(MAGIC).trim_end()
         ));

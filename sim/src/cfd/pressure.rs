@@ -1,64 +1,443 @@
 //! The pressure equation ∇·(D ∇p) = s on the fluid cells (D > 0 per face: ε r_AU or ε² r_AU in
 //! the volume-averaged PISO, 1 for a plain Poisson problem), with zero flux through the wall
 //! and the inlet and a fixed pressure at the outlet. Solved matrix-free by conjugate gradients
-//! with a two-level preconditioner (Jacobi plus an exact solve of the layer-averaged problem),
-//! warm-started from the previous solution.
+//! preconditioned with one aggregation-multigrid V-cycle, warm-started from the previous
+//! solution.
 //!
-//! The pipe is long and thin (about 200 cells along, 9–13 across), so plain Jacobi-CG spends
-//! hundreds of iterations on the smooth axial modes. The coarse space of one unknown per axial
-//! layer captures exactly those modes; its Galerkin operator R A Rᵀ is tridiagonal and solved
-//! by the Thomas algorithm, and the additive combination D⁻¹ + Rᵀ A_c⁻¹ R stays symmetric
-//! positive definite, as CG needs.
+//! The hierarchy is geometric, unsmoothed aggregation (Braess 1995; Notay 2010): the cells of
+//! a level are merged 2 × 2 × 2 by their (i/2, j/2, k/2), the circular mask included, and the
+//! coarse operator is the Galerkin product R A Rᵀ with R summing an aggregate. On a Cartesian
+//! mask that product is again a 7-point operator, so every level uses the same [`Stencil`].
+//! The cross-section shrinks to one cell long before the axis does; coarsening goes on along
+//! the axis until a level is small enough for its banded Cholesky factor. The smoother is
+//! Gauss–Seidel, forward before the coarse correction and backward after it, so the V-cycle is
+//! a symmetric positive definite operator, as CG needs. Piecewise-constant prolongation
+//! under-corrects smooth errors; the coarse correction is scaled by [`OVER_CORRECTION`] to
+//! make up for it (Blaheta 1988; Braess 1995). The last sweep also yields A z, so CG needs no
+//! matrix-vector product of its own (Eisenstat 1981).
+//!
+//! In a duo150 run at 13 across this takes ≈ 10 CG iterations per step to 1e-6, where the
+//! layer-coarse two-level preconditioner it replaces (Jacobi plus an exact solve of the
+//! layer-averaged problem) took ≈ 72.
 
 use super::grid::PipeGrid;
 
 const NONE: u32 = u32::MAX;
 
+/// Scale of the coarse-grid correction of each V-cycle level.
+const OVER_CORRECTION: f64 = 1.8;
+
+/// Coarsening stops at a level of at most this many unknowns, solved directly.
+const MAX_DIRECT: usize = 400;
+
 /// The discrete operator A p = Σ_faces D_f (p_c − p_nb) / dx² (+ the outlet term), which is
 /// symmetric positive definite: −∇·(D∇p) with Dirichlet at the outlet.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PressureOperator {
-    /// +x, +y, +z neighbour of each cell (NONE at the wall / outlet).
-    up: Vec<[u32; 3]>,
-    /// D_f / dx² of the +x, +y, +z faces.
-    coef: Vec<[f64; 3]>,
+    fine: Stencil,
     /// 2 D / dx² of the outlet face for top-layer cells, 0 elsewhere.
     outlet: Vec<f64>,
-    diag: Vec<f64>,
-    coarse: LayerCoarse,
+    multigrid: Multigrid,
 }
 
-/// Galerkin coarse operator on axial layers: A_c = R A Rᵀ with R summing a layer.
+/// Slots of a cell's faces in [`Stencil`]: −x, −y, −z, then +x, +y, +z.
+const DOWN: std::ops::Range<usize> = 0..3;
+const UP: std::ops::Range<usize> = 3..6;
+const MINUS_X: usize = 0;
+const PLUS_X: usize = 3;
+
+/// A 7-point symmetric operator on the cells of a masked Cartesian grid, numbered
+/// lexicographically (x fastest, then y, then z): (A x)_c = diag_c x_c − Σ_f a_f x_nb(f).
+/// So the + neighbours of a cell come after it, and its ±x neighbours are c ± 1.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-struct LayerCoarse {
-    per_layer: usize,
-    /// A_c[k][k].
+struct Stencil {
+    /// Neighbour across each face slot; the cell itself where there is none (its coefficient
+    /// is then 0), which keeps the sweeps free of branches.
+    nb: Vec<[u32; 6]>,
+    /// a_f ≥ 0 of each face slot (the same value in the two cells of a face).
+    coef: Vec<[f64; 6]>,
     diag: Vec<f64>,
-    /// A_c[k][k+1] = A_c[k+1][k].
-    upper: Vec<f64>,
+    inv_diag: Vec<f64>,
 }
 
-impl LayerCoarse {
-    /// x = A_c⁻¹ b by the Thomas algorithm (A_c is tridiagonal, SPD with the outlet term).
-    fn solve(&self, b: &mut [f64], scratch: &mut [f64]) {
-        let nz = self.diag.len();
-        if nz == 0 {
+impl Stencil {
+    /// Operator of `dirichlet.len()` cells with a Dirichlet part `dirichlet` ≥ 0 and the +x,
+    /// +y, +z neighbours and coefficients `up(c)` of each cell (NONE where none): diag_c =
+    /// dirichlet_c + Σ of c's face coefficients.
+    fn new(mut dirichlet: Vec<f64>, up: impl Fn(usize) -> [(u32, f64); 3]) -> Self {
+        let n = dirichlet.len();
+        let mut nb: Vec<[u32; 6]> = (0..n as u32).map(|c| [c; 6]).collect();
+        let mut coef = vec![[0.0; 6]; n];
+        let diag = &mut dirichlet;
+        for c in 0..n {
+            for (axis, (u, a)) in up(c).into_iter().enumerate() {
+                if u == NONE {
+                    continue;
+                }
+                // The sweeps rely on this order.
+                assert!(
+                    u as usize > c && (axis != 0 || u as usize == c + 1),
+                    "cells must be numbered lexicographically"
+                );
+                let u = u as usize;
+                nb[c][UP.start + axis] = u as u32;
+                coef[c][UP.start + axis] = a;
+                nb[u][DOWN.start + axis] = c as u32;
+                coef[u][DOWN.start + axis] = a;
+                diag[c] += a;
+                diag[u] += a;
+            }
+        }
+        let inv_diag = dirichlet.iter().map(|d| 1.0 / d).collect();
+        Stencil {
+            nb,
+            coef,
+            diag: dirichlet,
+            inv_diag,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.diag.len()
+    }
+
+    /// y = A x.
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        for (c, ((yc, nb), a)) in y.iter_mut().zip(&self.nb).zip(&self.coef).enumerate() {
+            let mut s = self.diag[c] * x[c];
+            for f in 0..6 {
+                s -= a[f] * x[nb[f] as usize];
+            }
+            *yc = s;
+        }
+    }
+
+    /// One forward Gauss–Seidel sweep for A x = b from x = 0, and the restriction R (b − A x)
+    /// of the residual it leaves, added into `coarse_b` through `aggregate`. After the sweep
+    /// the residual of a cell is Σ a_f x over its + faces, so each cell, once swept, hands its
+    /// share to the aggregates of its − neighbours.
+    fn forward_sweep_and_restrict(
+        &self,
+        b: &[f64],
+        x: &mut [f64],
+        aggregate: &[u32],
+        coarse_b: &mut [f64],
+    ) {
+        // The −x neighbour is the previous cell: kept in a register, off the memory path.
+        let mut prev = 0.0;
+        for c in 0..x.len() {
+            let (nb, a) = (&self.nb[c], &self.coef[c]);
+            let s = b[c] + a[1] * x[nb[1] as usize] + a[2] * x[nb[2] as usize];
+            let xc = (s + a[MINUS_X] * prev) * self.inv_diag[c];
+            x[c] = xc;
+            prev = xc;
+            for f in DOWN {
+                coarse_b[aggregate[nb[f] as usize] as usize] += a[f] * xc;
+            }
+        }
+    }
+
+    /// One backward Gauss–Seidel sweep for A x = b from the current x.
+    fn backward_sweep(&self, b: &[f64], x: &mut [f64]) {
+        let mut next = 0.0; // the +x neighbour, swept just before
+        for c in (0..x.len()).rev() {
+            let (nb, a) = (&self.nb[c], &self.coef[c]);
+            let s = b[c] + self.gather_but_plus_x(nb, a, x);
+            let xc = (s + a[PLUS_X] * next) * self.inv_diag[c];
+            x[c] = xc;
+            next = xc;
+        }
+    }
+
+    /// The same sweep, also giving A x of the result in `ax` and returning b·x. After the
+    /// sweep (A x)_c = b_c − Σ a_f (change of x) over the − faces of c: each cell, once swept,
+    /// subtracts its change from its + neighbours, which were swept before it (Eisenstat's
+    /// trick for SSOR-PCG, 1981, here for the last sweep of a V-cycle).
+    fn backward_sweep_with_product(&self, b: &[f64], x: &mut [f64], ax: &mut [f64]) -> f64 {
+        let mut next = 0.0;
+        let mut bx = 0.0;
+        for c in (0..x.len()).rev() {
+            let (nb, a) = (&self.nb[c], &self.coef[c]);
+            let s = b[c] + self.gather_but_plus_x(nb, a, x);
+            let xc = (s + a[PLUS_X] * next) * self.inv_diag[c];
+            let change = xc - x[c];
+            x[c] = xc;
+            next = xc;
+            ax[c] = b[c];
+            for f in UP {
+                ax[nb[f] as usize] -= a[f] * change;
+            }
+            bx += b[c] * xc;
+        }
+        bx
+    }
+
+    /// Σ a_f x over the faces of a cell but its +x one.
+    #[inline(always)]
+    fn gather_but_plus_x(&self, nb: &[u32; 6], a: &[f64; 6], x: &[f64]) -> f64 {
+        a[0] * x[nb[0] as usize]
+            + a[1] * x[nb[1] as usize]
+            + a[2] * x[nb[2] as usize]
+            + (a[4] * x[nb[4] as usize] + a[5] * x[nb[5] as usize])
+    }
+
+    /// Galerkin operator R A Rᵀ of `n_coarse` aggregates and its Dirichlet part: a face
+    /// between two aggregates adds its coefficient to their coupling (and, through
+    /// [`Stencil::new`], to both diagonals); a face inside one cancels; the Dirichlet parts of
+    /// the cells add up.
+    fn galerkin(
+        &self,
+        aggregate: &[u32],
+        n_coarse: usize,
+        dirichlet: &[f64],
+    ) -> (Stencil, Vec<f64>) {
+        let mut up = vec![[NONE; 3]; n_coarse];
+        let mut coef = vec![[0.0; 3]; n_coarse];
+        let mut coarse_dirichlet = vec![0.0; n_coarse];
+        for c in 0..self.len() {
+            let ac = aggregate[c] as usize;
+            coarse_dirichlet[ac] += dirichlet[c];
+            for axis in 0..3 {
+                let nb = self.nb[c][UP.start + axis] as usize;
+                let an = aggregate[nb];
+                if an as usize != ac {
+                    // i + 1 lies in aggregate i/2 or i/2 + 1: the + neighbour along `axis`.
+                    up[ac][axis] = an;
+                    coef[ac][axis] += self.coef[c][UP.start + axis];
+                }
+            }
+        }
+        let op = Stencil::new(coarse_dirichlet.clone(), |c| {
+            [0, 1, 2].map(|axis| (up[c][axis], coef[c][axis]))
+        });
+        (op, coarse_dirichlet)
+    }
+}
+
+/// The 2 × 2 × 2 aggregation of a level's cells, at (i, j, k) in a box of `dims`: aggregate
+/// (i/2, j/2, k/2), numbered lexicographically like the cells. Returns the aggregate of each
+/// cell, the aggregates' coordinates and their box.
+fn aggregate_cubes(cells: &[[u32; 3]], dims: [usize; 3]) -> (Vec<u32>, Vec<[u32; 3]>, [usize; 3]) {
+    let cdims = dims.map(|d| d.div_ceil(2));
+    let slot = |[i, j, k]: [u32; 3]| {
+        ((k as usize / 2) * cdims[1] + j as usize / 2) * cdims[0] + i as usize / 2
+    };
+    let mut index = vec![NONE; cdims[0] * cdims[1] * cdims[2]];
+    for &cell in cells {
+        index[slot(cell)] = 0;
+    }
+    let mut coarse_cells = Vec::with_capacity(cells.len() / 4);
+    let mut slots = index.iter_mut();
+    for k in 0..cdims[2] as u32 {
+        for j in 0..cdims[1] as u32 {
+            for i in 0..cdims[0] as u32 {
+                if let Some(id) = slots.next().filter(|id| **id != NONE) {
+                    *id = coarse_cells.len() as u32;
+                    coarse_cells.push([i, j, k]);
+                }
+            }
+        }
+    }
+    let aggregate = cells.iter().map(|&cell| index[slot(cell)]).collect();
+    (aggregate, coarse_cells, cdims)
+}
+
+/// One coarse level: its operator and the aggregate (index on this level) of each cell of
+/// the level above.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct CoarseLevel {
+    aggregate: Vec<u32>,
+    op: Stencil,
+}
+
+/// The levels below the fine operator and the factor of the coarsest one.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct Multigrid {
+    levels: Vec<CoarseLevel>,
+    coarsest: BandCholesky,
+}
+
+/// Right-hand side and solution of one coarse level during a V-cycle.
+struct LevelWork {
+    b: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Multigrid {
+    /// Hierarchy below `fine`, whose cells sit at `cells` in a box of `dims`, with Dirichlet
+    /// part `dirichlet`.
+    fn new(fine: &Stencil, cells: &[[u32; 3]], dims: [usize; 3], dirichlet: &[f64]) -> Self {
+        let mut levels: Vec<CoarseLevel> = Vec::new();
+        // Cell coordinates, box and Dirichlet part of the coarsest level so far (of the fine
+        // level while `levels` is empty).
+        let mut coarse_cells = Vec::new();
+        let mut dims = dims;
+        let mut coarse_dirichlet = Vec::new();
+        loop {
+            let (op, cells, dirichlet) = match levels.last() {
+                None => (fine, cells, dirichlet),
+                Some(l) => (&l.op, &coarse_cells[..], &coarse_dirichlet[..]),
+            };
+            if op.len() <= MAX_DIRECT {
+                break;
+            }
+            let (aggregate, next_cells, next_dims) = aggregate_cubes(cells, dims);
+            if next_cells.len() == cells.len() {
+                break; // one cell per aggregate: coarsening has stalled
+            }
+            let (next_op, next_dirichlet) = op.galerkin(&aggregate, next_cells.len(), dirichlet);
+            levels.push(CoarseLevel {
+                aggregate,
+                op: next_op,
+            });
+            coarse_cells = next_cells;
+            dims = next_dims;
+            coarse_dirichlet = next_dirichlet;
+        }
+        let coarsest = BandCholesky::new(levels.last().map_or(fine, |l| &l.op));
+        Multigrid { levels, coarsest }
+    }
+
+    /// Work vectors of the coarse levels, allocated once per solve.
+    fn work(&self) -> Vec<LevelWork> {
+        self.levels
+            .iter()
+            .map(|l| LevelWork {
+                b: vec![0.0; l.op.len()],
+                x: vec![0.0; l.op.len()],
+            })
+            .collect()
+    }
+
+    /// x = B b, one V-cycle from x = 0 on the fine operator `fine`; returns b·x and leaves
+    /// A x in `ax`.
+    fn precondition(
+        &self,
+        fine: &Stencil,
+        b: &[f64],
+        x: &mut [f64],
+        ax: &mut [f64],
+        work: &mut [LevelWork],
+    ) -> f64 {
+        if self.levels.is_empty() {
+            // The fine level is the coarsest: solved exactly.
+            x.copy_from_slice(b);
+            self.coarsest.solve(x);
+            fine.apply(x, ax);
+            return dot(b, x);
+        }
+        self.coarse_correction(fine, 0, b, x, work);
+        fine.backward_sweep_with_product(b, x, ax)
+    }
+
+    /// x = B b, one V-cycle from x = 0 on `op`, the operator of level `level` (0: fine), with
+    /// `work` holding the levels below it.
+    fn v_cycle(
+        &self,
+        op: &Stencil,
+        level: usize,
+        b: &[f64],
+        x: &mut [f64],
+        work: &mut [LevelWork],
+    ) {
+        if level == self.levels.len() {
+            x.copy_from_slice(b);
+            self.coarsest.solve(x);
             return;
         }
-        // Forward sweep: scratch holds the modified super-diagonal.
-        let mut denom = self.diag[0];
-        scratch[0] = if nz > 1 { self.upper[0] / denom } else { 0.0 };
-        b[0] /= denom;
-        for k in 1..nz {
-            let lower = self.upper[k - 1];
-            denom = self.diag[k] - lower * scratch[k - 1];
-            if k + 1 < nz {
-                scratch[k] = self.upper[k] / denom;
-            }
-            b[k] = (b[k] - lower * b[k - 1]) / denom;
+        self.coarse_correction(op, level, b, x, work);
+        op.backward_sweep(b, x);
+    }
+
+    /// The V-cycle of `op` (level `level`) before its last sweep: forward sweep from x = 0,
+    /// restriction of the residual, the V-cycle of the next level in `work[0]`, and its
+    /// correction, scaled, added to x.
+    fn coarse_correction(
+        &self,
+        op: &Stencil,
+        level: usize,
+        b: &[f64],
+        x: &mut [f64],
+        work: &mut [LevelWork],
+    ) {
+        let (Some(next), Some((coarse, below))) = (self.levels.get(level), work.split_first_mut())
+        else {
+            return;
+        };
+        coarse.b.iter_mut().for_each(|v| *v = 0.0);
+        op.forward_sweep_and_restrict(b, x, &next.aggregate, &mut coarse.b);
+        self.v_cycle(&next.op, level + 1, &coarse.b, &mut coarse.x, below);
+        for (xc, &a) in x.iter_mut().zip(&next.aggregate) {
+            *xc += OVER_CORRECTION * coarse.x[a as usize];
         }
-        for k in (0..nz - 1).rev() {
-            b[k] -= scratch[k] * b[k + 1];
+    }
+}
+
+/// Cholesky factor L Lᵀ of a [`Stencil`] as a band matrix: in lexicographic order a cell's
+/// couplings lie within `width` (about one layer of the level) of the diagonal, and so does
+/// L (Golub and Van Loan, Matrix Computations, §4.3).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct BandCholesky {
+    width: usize,
+    /// Row i of L, L[i][i − width] … L[i][i], at `i * (width + 1)` onwards (entries left of
+    /// column 0 unused).
+    l: Vec<f64>,
+}
+
+impl BandCholesky {
+    fn new(op: &Stencil) -> Self {
+        let n = op.len();
+        let width = (0..n)
+            .flat_map(|c| op.nb[c][UP].iter().map(move |&u| u as usize - c))
+            .max()
+            .unwrap_or(0);
+        let at = |i: usize, j: usize| i * (width + 1) + width + j - i;
+        // The lower band of A, then factored in place row by row.
+        let mut l = vec![0.0; n * (width + 1)];
+        for c in 0..n {
+            l[at(c, c)] = op.diag[c];
+            for f in UP {
+                let u = op.nb[c][f] as usize;
+                if u != c {
+                    l[at(u, c)] = -op.coef[c][f];
+                }
+            }
+        }
+        for i in 0..n {
+            let first = i.saturating_sub(width);
+            for j in first..=i {
+                let mut s = l[at(i, j)];
+                for k in first..j {
+                    s -= l[at(i, k)] * l[at(j, k)];
+                }
+                l[at(i, j)] = if i == j { s.sqrt() } else { s / l[at(j, j)] };
+            }
+        }
+        BandCholesky { width, l }
+    }
+
+    /// x ← A⁻¹ x by the two triangular solves.
+    fn solve(&self, x: &mut [f64]) {
+        let n = x.len();
+        let w = self.width;
+        let row = |i: usize| &self.l[i * (w + 1)..(i + 1) * (w + 1)];
+        for i in 0..n {
+            let first = i.saturating_sub(w);
+            let band = &row(i)[w - (i - first)..];
+            let s: f64 = band[..i - first]
+                .iter()
+                .zip(&x[first..i])
+                .map(|(a, b)| a * b)
+                .sum();
+            x[i] = (x[i] - s) / band[i - first];
+        }
+        for i in (0..n).rev() {
+            let last = (i + w).min(n - 1);
+            let mut s = x[i];
+            for (j, xj) in (i + 1..=last).zip(&x[i + 1..=last]) {
+                s -= row(j)[w - (j - i)] * xj;
+            }
+            x[i] = s / row(i)[w];
         }
     }
 }
@@ -77,74 +456,47 @@ impl PressureOperator {
     pub fn new(grid: &PipeGrid, d_face: impl Fn(usize, usize) -> f64) -> Self {
         let n = grid.len();
         let inv_dx2 = 1.0 / (grid.dx_m * grid.dx_m);
-        let mut up = vec![[NONE; 3]; n];
-        let mut coef = vec![[0.0; 3]; n];
-        let mut outlet = vec![0.0; n];
-        let mut diag = vec![0.0; n];
-        let mut coarse = LayerCoarse {
-            per_layer: grid.per_layer,
-            diag: vec![0.0; grid.nz],
-            upper: vec![0.0; grid.nz.saturating_sub(1)],
-        };
-        for c in 0..n {
+        // Outlet: p fixed on the top face, half a cell above the centre.
+        let outlet: Vec<f64> = (0..n)
+            .map(|c| {
+                if grid.cells[c][2] as usize == grid.nz - 1 {
+                    2.0 * d_face(c, 2) * inv_dx2
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let fine = Stencil::new(outlet.clone(), |c| {
             let [i, j, k] = grid.cells[c].map(i64::from);
             let nbs = [(i + 1, j, k), (i, j + 1, k), (i, j, k + 1)];
+            let mut faces = [(NONE, 0.0); 3];
             for (axis, (a, b, cc)) in nbs.into_iter().enumerate() {
                 if let Some(nb) = grid.fluid_index(a, b, cc) {
-                    let d = d_face(c, axis) * inv_dx2;
-                    up[c][axis] = nb as u32;
-                    coef[c][axis] = d;
-                    diag[c] += d;
-                    diag[nb] += d;
-                    if axis == 2 {
-                        // Faces inside a layer cancel in R A Rᵀ; axial ones couple k, k+1.
-                        let k = k as usize;
-                        coarse.diag[k] += d;
-                        coarse.diag[k + 1] += d;
-                        coarse.upper[k] -= d;
-                    }
+                    faces[axis] = (nb as u32, d_face(c, axis) * inv_dx2);
                 }
             }
-            if k as usize == grid.nz - 1 {
-                // Outlet: p fixed on the top face, half a cell above the centre.
-                outlet[c] = 2.0 * d_face(c, 2) * inv_dx2;
-                diag[c] += outlet[c];
-                coarse.diag[k as usize] += outlet[c];
-            }
-        }
+            faces
+        });
+        let dims = [grid.n_across, grid.n_across, grid.nz];
+        let multigrid = Multigrid::new(&fine, &grid.cells, dims, &outlet);
         PressureOperator {
-            up,
-            coef,
+            fine,
             outlet,
-            diag,
-            coarse,
+            multigrid,
         }
     }
 
     pub fn len(&self) -> usize {
-        self.diag.len()
+        self.fine.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.diag.is_empty()
+        self.fine.len() == 0
     }
 
     /// y = A p.
     pub fn apply(&self, p: &[f64], y: &mut [f64]) {
-        for (c, yc) in y.iter_mut().enumerate() {
-            *yc = self.diag[c] * p[c];
-        }
-        for c in 0..p.len() {
-            for axis in 0..3 {
-                let nb = self.up[c][axis];
-                if nb != NONE {
-                    let a = self.coef[c][axis];
-                    let nb = nb as usize;
-                    y[c] -= a * p[nb];
-                    y[nb] -= a * p[c];
-                }
-            }
-        }
+        self.fine.apply(p, y);
     }
 
     /// Right-hand side of A p = b for ∇·(D∇p) = s with outlet pressure `p_out`:
@@ -157,27 +509,9 @@ impl PressureOperator {
             .collect()
     }
 
-    /// z = (D⁻¹ + Rᵀ A_c⁻¹ R) r.
-    fn precondition(&self, r: &[f64], z: &mut [f64], layer: &mut [f64], scratch: &mut [f64]) {
-        let m = self.coarse.per_layer;
-        for (k, lk) in layer.iter_mut().enumerate() {
-            *lk = r[k * m..(k + 1) * m].iter().sum();
-        }
-        self.coarse.solve(layer, scratch);
-        for (k, lk) in layer.iter().enumerate() {
-            let range = k * m..(k + 1) * m;
-            for ((zi, ri), di) in z[range.clone()]
-                .iter_mut()
-                .zip(&r[range.clone()])
-                .zip(&self.diag[range])
-            {
-                *zi = ri / di + lk;
-            }
-        }
-    }
-
-    /// Solves A p = b by two-level preconditioned CG from the initial guess in `p` (warm start)
-    /// to ‖r‖ ≤ `tol` ‖b‖.
+    /// Solves A p = b by CG preconditioned with one V-cycle, from the initial guess in `p`
+    /// (warm start) to ‖r‖ ≤ `tol` ‖b‖. The V-cycle also yields A z, so the search direction's
+    /// product A d = A z + β A d_old needs no separate matrix-vector product.
     pub fn solve(&self, b: &[f64], p: &mut [f64], tol: f64, max_iter: usize) -> SolveStats {
         let n = b.len();
         let b_norm = dot(b, b).sqrt();
@@ -193,32 +527,48 @@ impl PressureOperator {
         for (ri, bi) in r.iter_mut().zip(b) {
             *ri = bi - *ri;
         }
-        let nz = self.coarse.diag.len();
-        let mut layer = vec![0.0; nz];
-        let mut scratch = vec![0.0; nz];
-        let mut z = vec![0.0; n];
-        self.precondition(&r, &mut z, &mut layer, &mut scratch);
-        let mut dir = z.clone();
-        let mut q = vec![0.0; n];
-        let mut rz = dot(&r, &z);
         let mut res = dot(&r, &r).sqrt() / b_norm;
         let mut it = 0;
-        while res > tol && it < max_iter {
-            self.apply(&dir, &mut q);
-            let alpha = rz / dot(&dir, &q);
-            for i in 0..n {
-                p[i] += alpha * dir[i];
-                r[i] -= alpha * q[i];
+        if res <= tol {
+            return SolveStats {
+                iterations: it,
+                relative_residual: res,
+            };
+        }
+        let mut work = self.multigrid.work();
+        let mut z = vec![0.0; n];
+        // A z, then A dir.
+        let mut az = vec![0.0; n];
+        let mut rz = self
+            .multigrid
+            .precondition(&self.fine, &r, &mut z, &mut az, &mut work);
+        let mut dir = z.clone();
+        let mut q = az.clone();
+        let mut dq = dot(&dir, &q);
+        while it < max_iter {
+            let alpha = rz / dq;
+            let mut rr = 0.0;
+            for (((pi, ri), di), qi) in p.iter_mut().zip(&mut r).zip(&dir).zip(&q) {
+                *pi += alpha * di;
+                *ri -= alpha * qi;
+                rr += *ri * *ri;
             }
-            self.precondition(&r, &mut z, &mut layer, &mut scratch);
-            let rz_new = dot(&r, &z);
+            res = rr.sqrt() / b_norm;
+            it += 1;
+            if res <= tol {
+                break;
+            }
+            let rz_new = self
+                .multigrid
+                .precondition(&self.fine, &r, &mut z, &mut az, &mut work);
             let beta = rz_new / rz;
             rz = rz_new;
-            for i in 0..n {
-                dir[i] = z[i] + beta * dir[i];
+            dq = 0.0;
+            for (((di, qi), zi), azi) in dir.iter_mut().zip(&mut q).zip(&z).zip(&az) {
+                *di = zi + beta * *di;
+                *qi = azi + beta * *qi;
+                dq += *di * *qi;
             }
-            res = dot(&r, &r).sqrt() / b_norm;
-            it += 1;
         }
         SolveStats {
             iterations: it,
@@ -235,6 +585,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[allow(clippy::needless_range_loop)] // dense reference solve written with indices
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     #[test]
     fn uniform_inflow_gives_the_linear_pressure_profile() {
@@ -327,10 +679,11 @@ mod tests {
     }
 
     #[test]
-    fn the_layer_coarse_space_keeps_iterations_low_on_the_paper_pipe() {
+    fn iterations_stay_low_on_the_paper_pipe_at_9_across() {
         // The paper's 0.55 m pipe at 9 cells across (196 layers) with a random right-hand side:
-        // Jacobi-CG alone took about 370 iterations per solve in a duo150 run at this grid; the two-level
-        // preconditioner must need under 120, and the answer must satisfy A p = b.
+        // Jacobi-CG alone took about 370 iterations per solve in a duo150 run at this grid, the
+        // layer-coarse two-level preconditioner 57 here; the V-cycle takes 9 and must need
+        // under 15, and the answer must satisfy A p = b.
         let grid = PipeGrid::new(0.0254, 0.55, 9);
         let dcoef = |c: usize, axis: usize| 0.3 + 0.7 * (((c * 31 + axis * 17) % 11) as f64 / 10.0);
         let op = PressureOperator::new(&grid, dcoef);
@@ -341,7 +694,7 @@ mod tests {
         let mut p = vec![0.0; n];
         let st = op.solve(&b, &mut p, 1e-6, 5000);
         assert!(st.relative_residual <= 1e-6, "{st:?}");
-        assert!(st.iterations < 120, "{st:?}");
+        assert!(st.iterations < 15, "{st:?}");
         let mut ap = vec![0.0; n];
         op.apply(&p, &mut ap);
         let res: f64 = ap
@@ -352,5 +705,133 @@ mod tests {
             .sqrt();
         let bn: f64 = b.iter().map(|x| x * x).sum::<f64>().sqrt();
         assert!(res <= 1.01e-6 * bn, "true residual {}", res / bn);
+    }
+
+    /// Pseudo-random numbers in [lo, hi) from a fixed seed.
+    fn uniform(n: usize, lo: f64, hi: f64, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| lo + (hi - lo) * rng.random::<f64>())
+            .collect()
+    }
+
+    fn relative_residual(op: &PressureOperator, p: &[f64], b: &[f64]) -> f64 {
+        let mut ap = vec![0.0; b.len()];
+        op.apply(p, &mut ap);
+        let r: f64 = ap.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+        (r / dot(b, b)).sqrt()
+    }
+
+    #[test]
+    fn v_cycle_pcg_reaches_1e_8_in_few_iterations_on_the_paper_pipe() {
+        // Poisson problem (D = 1) on the paper's 0.55 m pipe at 13 across (38 497 cells, 281
+        // layers, three coarse levels), random right-hand side, from p = 0. Measured: 13
+        // iterations (the layer-coarse two-level preconditioner before it: 105).
+        let grid = PipeGrid::new(0.0254, 0.55, 13);
+        let op = PressureOperator::new(&grid, |_, _| 1.0);
+        assert_eq!(op.multigrid.levels.len(), 3);
+        let b = uniform(grid.len(), -1.0, 1.0, 7);
+        let mut p = vec![0.0; grid.len()];
+        let st = op.solve(&b, &mut p, 1e-8, 1000);
+        assert!(st.iterations < 16, "{st:?}");
+        // The recursive residual that stopped CG is the true one.
+        let res = relative_residual(&op, &p, &b);
+        assert!(res <= 1.01e-8, "true residual {res:e}, {st:?}");
+    }
+
+    #[test]
+    fn random_coefficients_agree_with_a_banded_direct_solve() {
+        // D uniform in [0.3, 1] per face (as ε a in a bed), 13 across, 0.15 m (77 layers,
+        // 10 549 cells, two coarse levels); reference: the banded Cholesky factor of the
+        // whole operator. Measured: 18 iterations to 1e-11 (layer-coarse two-level: 143).
+        let grid = PipeGrid::new(0.0254, 0.15, 13);
+        let n = grid.len();
+        let d = uniform(3 * n, 0.3, 1.0, 11);
+        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
+        assert_eq!(op.multigrid.levels.len(), 2);
+        let b = uniform(n, -1.0, 1.0, 13);
+        let mut exact = b.clone();
+        BandCholesky::new(&op.fine).solve(&mut exact);
+        assert!(relative_residual(&op, &exact, &b) < 1e-12);
+        let mut p = vec![0.0; n];
+        let st = op.solve(&b, &mut p, 1e-11, 1000);
+        assert!(st.iterations < 22, "{st:?}");
+        let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = p
+            .iter()
+            .zip(&exact)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(err < 1e-8 * scale, "max error {err:e} of {scale:e}");
+    }
+
+    #[test]
+    fn coarse_operator_is_the_galerkin_product() {
+        // 6 across, 0.1 m: 768 cells, one coarse level. R A Rᵀ formed densely from the fine
+        // operator and the aggregates equals the coarse stencil, entry by entry.
+        let grid = PipeGrid::new(0.0254, 0.1, 6);
+        let n = grid.len();
+        let d = uniform(3 * n, 0.3, 1.0, 17);
+        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
+        let [level] = &op.multigrid.levels[..] else {
+            panic!("{} levels", op.multigrid.levels.len());
+        };
+        let nc = level.op.len();
+        // (R A Rᵀ) e_J = R A (1 on aggregate J).
+        let mut e = vec![0.0; n];
+        let mut ae = vec![0.0; n];
+        let mut unit = vec![0.0; nc];
+        let mut col = vec![0.0; nc];
+        for jc in 0..nc {
+            for (ei, &a) in e.iter_mut().zip(&level.aggregate) {
+                *ei = if a as usize == jc { 1.0 } else { 0.0 };
+            }
+            op.apply(&e, &mut ae);
+            let mut galerkin = vec![0.0; nc];
+            for (aei, &a) in ae.iter().zip(&level.aggregate) {
+                galerkin[a as usize] += aei;
+            }
+            unit[jc] = 1.0;
+            level.op.apply(&unit, &mut col);
+            unit[jc] = 0.0;
+            for ic in 0..nc {
+                assert!(
+                    (galerkin[ic] - col[ic]).abs() < 1e-12 * level.op.diag[jc],
+                    "({ic}, {jc}): {} vs {}",
+                    galerkin[ic],
+                    col[ic]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_v_cycle_is_symmetric_positive_definite_and_returns_its_product() {
+        // CG needs u·Bv = v·Bu and u·Bu > 0; the solve also uses the A z the last sweep
+        // returns instead of a product of its own.
+        let grid = PipeGrid::new(0.0254, 0.15, 13);
+        let n = grid.len();
+        let d = uniform(3 * n, 0.3, 1.0, 19);
+        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
+        let mut work = op.multigrid.work();
+        let u = uniform(n, -1.0, 1.0, 23);
+        let v = uniform(n, -1.0, 1.0, 29);
+        let (mut bu, mut bv) = (vec![0.0; n], vec![0.0; n]);
+        let mut product = vec![0.0; n];
+        let u_bu = op
+            .multigrid
+            .precondition(&op.fine, &u, &mut bu, &mut product, &mut work);
+        let mut abu = vec![0.0; n];
+        op.apply(&bu, &mut abu);
+        let err = abu
+            .iter()
+            .zip(&product)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        let scale = abu.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(err < 1e-12 * scale, "A z {err:e} of {scale:e}");
+        op.multigrid
+            .precondition(&op.fine, &v, &mut bv, &mut product, &mut work);
+        let (u_bv, v_bu) = (dot(&u, &bv), dot(&v, &bu));
+        assert!((u_bv - v_bu).abs() < 1e-12 * u_bu, "{u_bv} vs {v_bu}");
+        assert!(u_bu > 0.0 && (u_bu - dot(&u, &bu)).abs() < 1e-12 * u_bu);
     }
 }
