@@ -38,6 +38,8 @@ pub struct PressureOperator {
     /// 2 D / dx² of the outlet face for top-layer cells, 0 elsewhere.
     outlet: Vec<f64>,
     multigrid: Multigrid,
+    #[serde(skip)]
+    scratch: Scratch,
 }
 
 /// Slots of a cell's faces in [`Stencil`]: −x, −y, −z, then +x, +y, +z.
@@ -258,9 +260,54 @@ struct Multigrid {
 }
 
 /// Right-hand side and solution of one coarse level during a V-cycle.
+#[derive(Debug, Default)]
 struct LevelWork {
     b: Vec<f64>,
     x: Vec<f64>,
+}
+
+/// Work vectors of [`PressureOperator::solve`], kept from one solve to the next so that a
+/// time step does not allocate and fault in fresh pages for them. Each solve starts by
+/// zeroing what it reads before writing, so they carry nothing from one solve to the next
+/// (not serialized; a clone starts empty).
+#[derive(Debug, Default)]
+struct Scratch(std::sync::Mutex<SolveWork>);
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch::default()
+    }
+}
+
+#[derive(Debug, Default)]
+struct SolveWork {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    /// A z.
+    az: Vec<f64>,
+    dir: Vec<f64>,
+    /// A dir.
+    q: Vec<f64>,
+    levels: Vec<LevelWork>,
+}
+
+impl SolveWork {
+    /// Sizes the vectors for `n` cells and the levels of `multigrid`; zeroes the V-cycle's
+    /// solutions, whose zero coefficients the sweeps multiply.
+    fn prepare(&mut self, n: usize, multigrid: &Multigrid) {
+        for v in [&mut self.r, &mut self.az, &mut self.dir, &mut self.q] {
+            v.resize(n, 0.0);
+        }
+        self.z.clear();
+        self.z.resize(n, 0.0);
+        self.levels
+            .resize_with(multigrid.levels.len(), LevelWork::default);
+        for (work, level) in self.levels.iter_mut().zip(&multigrid.levels) {
+            work.b.resize(level.op.len(), 0.0);
+            work.x.clear();
+            work.x.resize(level.op.len(), 0.0);
+        }
+    }
 }
 
 impl Multigrid {
@@ -296,17 +343,6 @@ impl Multigrid {
         }
         let coarsest = BandCholesky::new(levels.last().map_or(fine, |l| &l.op));
         Multigrid { levels, coarsest }
-    }
-
-    /// Work vectors of the coarse levels, allocated once per solve.
-    fn work(&self) -> Vec<LevelWork> {
-        self.levels
-            .iter()
-            .map(|l| LevelWork {
-                b: vec![0.0; l.op.len()],
-                x: vec![0.0; l.op.len()],
-            })
-            .collect()
     }
 
     /// x = B b, one V-cycle from x = 0 on the fine operator `fine`; returns b·x and leaves
@@ -483,6 +519,7 @@ impl PressureOperator {
             fine,
             outlet,
             multigrid,
+            scratch: Scratch::default(),
         }
     }
 
@@ -522,12 +559,25 @@ impl PressureOperator {
                 relative_residual: 0.0,
             };
         }
-        let mut r = vec![0.0; n];
-        self.apply(p, &mut r);
+        let mut guard = self
+            .scratch
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        guard.prepare(n, &self.multigrid);
+        let SolveWork {
+            r,
+            z,
+            az,
+            dir,
+            q,
+            levels: work,
+        } = &mut *guard;
+        self.apply(p, r);
         for (ri, bi) in r.iter_mut().zip(b) {
             *ri = bi - *ri;
         }
-        let mut res = dot(&r, &r).sqrt() / b_norm;
+        let mut res = dot(r, r).sqrt() / b_norm;
         let mut it = 0;
         if res <= tol {
             return SolveStats {
@@ -535,20 +585,14 @@ impl PressureOperator {
                 relative_residual: res,
             };
         }
-        let mut work = self.multigrid.work();
-        let mut z = vec![0.0; n];
-        // A z, then A dir.
-        let mut az = vec![0.0; n];
-        let mut rz = self
-            .multigrid
-            .precondition(&self.fine, &r, &mut z, &mut az, &mut work);
-        let mut dir = z.clone();
-        let mut q = az.clone();
-        let mut dq = dot(&dir, &q);
+        let mut rz = self.multigrid.precondition(&self.fine, r, z, az, work);
+        dir.copy_from_slice(z);
+        q.copy_from_slice(az);
+        let mut dq = dot(dir, q);
         while it < max_iter {
             let alpha = rz / dq;
             let mut rr = 0.0;
-            for (((pi, ri), di), qi) in p.iter_mut().zip(&mut r).zip(&dir).zip(&q) {
+            for (((pi, ri), di), qi) in p.iter_mut().zip(r.iter_mut()).zip(&*dir).zip(&*q) {
                 *pi += alpha * di;
                 *ri -= alpha * qi;
                 rr += *ri * *ri;
@@ -558,13 +602,11 @@ impl PressureOperator {
             if res <= tol {
                 break;
             }
-            let rz_new = self
-                .multigrid
-                .precondition(&self.fine, &r, &mut z, &mut az, &mut work);
+            let rz_new = self.multigrid.precondition(&self.fine, r, z, az, work);
             let beta = rz_new / rz;
             rz = rz_new;
             dq = 0.0;
-            for (((di, qi), zi), azi) in dir.iter_mut().zip(&mut q).zip(&z).zip(&az) {
+            for (((di, qi), zi), azi) in dir.iter_mut().zip(q.iter_mut()).zip(&*z).zip(&*az) {
                 *di = zi + beta * *di;
                 *qi = azi + beta * *qi;
                 dq += *di * *qi;
@@ -812,14 +854,16 @@ mod tests {
         let n = grid.len();
         let d = uniform(3 * n, 0.3, 1.0, 19);
         let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
-        let mut work = op.multigrid.work();
+        let mut solve_work = SolveWork::default();
+        solve_work.prepare(n, &op.multigrid);
+        let work = &mut solve_work.levels;
         let u = uniform(n, -1.0, 1.0, 23);
         let v = uniform(n, -1.0, 1.0, 29);
         let (mut bu, mut bv) = (vec![0.0; n], vec![0.0; n]);
         let mut product = vec![0.0; n];
         let u_bu = op
             .multigrid
-            .precondition(&op.fine, &u, &mut bu, &mut product, &mut work);
+            .precondition(&op.fine, &u, &mut bu, &mut product, work);
         let mut abu = vec![0.0; n];
         op.apply(&bu, &mut abu);
         let err = abu
@@ -829,7 +873,7 @@ mod tests {
         let scale = abu.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         assert!(err < 1e-12 * scale, "A z {err:e} of {scale:e}");
         op.multigrid
-            .precondition(&op.fine, &v, &mut bv, &mut product, &mut work);
+            .precondition(&op.fine, &v, &mut bv, &mut product, work);
         let (u_bv, v_bu) = (dot(&u, &bv), dot(&v, &bu));
         assert!((u_bv - v_bu).abs() < 1e-12 * u_bu, "{u_bv} vs {v_bu}");
         assert!(u_bu > 0.0 && (u_bu - dot(&u, &bu)).abs() < 1e-12 * u_bu);
