@@ -279,6 +279,7 @@ impl Clone for Scratch {
     }
 }
 
+/// The vectors of one solve: CG's, then those of the coarse levels.
 #[derive(Debug, Default)]
 struct SolveWork {
     r: Vec<f64>,
@@ -292,8 +293,9 @@ struct SolveWork {
 }
 
 impl SolveWork {
-    /// Sizes the vectors for `n` cells and the levels of `multigrid`; zeroes the V-cycle's
-    /// solutions, whose zero coefficients the sweeps multiply.
+    /// Sizes the vectors for `n` cells and the levels of `multigrid`, and zeroes the V-cycle
+    /// solutions: a forward sweep reads a cell's old value (times the zero coefficient of a
+    /// missing neighbour) before it writes it.
     fn prepare(&mut self, n: usize, multigrid: &Multigrid) {
         for v in [&mut self.r, &mut self.az, &mut self.dir, &mut self.q] {
             v.resize(n, 0.0);
