@@ -1,12 +1,14 @@
 //! `fluidbed`: the command-line front end. One module per subcommand, each thin: parse,
 //! call the crates, report (ARCHITECTURE.md §1, §3).
 
+mod bed_csv;
 mod bench;
 mod camera;
 mod compare;
 mod demo;
 mod error;
 mod figure_input;
+mod fluidization;
 mod montage;
 mod movie;
 mod outdir;
@@ -39,7 +41,7 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Print a camera preset as camera.toml.
     Camera(camera::CameraArgs),
-    /// Benchmarks against the reference codes (LIGGGHTS for the DEM).
+    /// Benchmarks against the reference codes (LIGGGHTS for the DEM, OpenFOAM for the fluid).
     Bench(bench::BenchArgs),
     /// Film a run's spheres with a virtual camera: movie, camera.toml and truth.csv.
     Render(render::RenderArgs),
@@ -50,6 +52,9 @@ enum Command {
     /// Bed waves from the solids fraction φ(z, t) of a run or a phi.csv: bed height H, c_up,
     /// c_down, plugs and λ, top frequency (Table 3), and the spatio-temporal φ diagram.
     Waves(waves::WavesArgs),
+    /// Fluidization curve of a slow-ramp run: Δp and bed height against U, U_if, the
+    /// plateau against the buoyant weight, the Richardson–Zaki exponent n.
+    Fluidization(fluidization::FluidizationArgs),
     /// The paper's case matrix (Tables 1, 3, 4): run each case (resumable), analyse it and
     /// print ours beside the paper's Num and Exp; --slurm writes a job array, --collect gathers.
     Reproduce(reproduce::ReproduceArgs),
@@ -76,6 +81,7 @@ fn dispatch(command: &Command) -> error::CliResult {
         Command::Track(a) => track::run(a),
         Command::Theta(a) => theta::run(a),
         Command::Waves(a) => waves::run(a),
+        Command::Fluidization(a) => fluidization::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),

@@ -6,6 +6,7 @@
 //! directory, resumable from its checkpoint, plus `metrics.toml`), `table.csv` and the printed
 //! tables. Every step is resumable: a case whose run is finished is only analysed again.
 
+use crate::bed_csv::read_bed_csv;
 use crate::error::{CliError, CliResult};
 use crate::paper_cases::{paper_case, table3_cases};
 use crate::waves::{waves_of_run, RunWaveOptions};
@@ -336,27 +337,15 @@ pub fn analyse(run: &Path, case: &Case) -> Result<CaseMetrics, CliError> {
 /// Height and packing fraction of the settled bed: the last bed.csv row at or before the
 /// end of settling.
 fn settled_bed(run: &Path, settle_s: f64) -> Result<(Option<f64>, Option<f64>), CliError> {
-    let path = run.join("bed.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| fail(&path, e))?;
-    let mut best = (None, None);
-    for (i, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |k: usize| -> Result<f64, CliError> {
-            f.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| {
-                CliError::Input(format!(
-                    "{}:{}: column {} is not a number",
-                    path.display(),
-                    i + 1,
-                    k + 1
-                ))
-            })
-        };
-        if num(0)? > settle_s + 1e-9 {
-            break;
-        }
-        best = (Some(num(1)?), Some(num(2)?));
-    }
-    Ok(best)
+    let rows = read_bed_csv(run)?;
+    let last = rows
+        .iter()
+        .take_while(|r| r.time_s <= settle_s + 1e-9)
+        .last();
+    Ok((
+        last.map(|r| r.bed_height_m),
+        last.map(|r| r.packing_fraction),
+    ))
 }
 
 fn one_line(m: &CaseMetrics) -> String {

@@ -290,4 +290,25 @@ impl Case {
         let r = 0.5 * self.pipe.diameter_m;
         std::f64::consts::PI * r * r
     }
+
+    /// Inlet mean velocity at time `t_s` (m/s): still liquid while settling, then a linear
+    /// ramp to U over `fluid.ramp_s` (paper: 1 s).
+    pub fn inlet_velocity_m_s(&self, t_s: f64) -> f64 {
+        let f = &self.fluid;
+        let since = t_s - self.time.settle_s;
+        if since <= 0.0 {
+            0.0
+        } else if since >= f.ramp_s || f.ramp_s == 0.0 {
+            f.superficial_velocity_m_s
+        } else {
+            f.superficial_velocity_m_s * since / f.ramp_s
+        }
+    }
+
+    /// The bed's buoyant weight per pipe cross-section (Pa): what the fluid's pressure drop
+    /// carries once the bed is fluidized and the walls hold nothing.
+    pub fn buoyant_weight_pa(&self) -> f64 {
+        let g = 9.81;
+        self.solid_volume() * (self.particles.density - self.fluid.density) * g / self.pipe_area()
+    }
 }

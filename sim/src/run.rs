@@ -171,18 +171,9 @@ impl Simulation {
         })
     }
 
-    /// Inlet mean velocity at time `t_s`: still liquid while settling, then a linear ramp
-    /// to U over `fluid.ramp_s` (paper: 1 s).
+    /// Inlet mean velocity at time `t_s` (see [`Case::inlet_velocity_m_s`]).
     pub fn inlet_velocity(&self, t_s: f64) -> f64 {
-        let f = &self.case.fluid;
-        let since = t_s - self.case.time.settle_s;
-        if since <= 0.0 {
-            0.0
-        } else if since >= f.ramp_s || f.ramp_s == 0.0 {
-            f.superficial_velocity_m_s
-        } else {
-            f.superficial_velocity_m_s * since / f.ramp_s
-        }
+        self.case.inlet_velocity_m_s(t_s)
     }
 
     /// Pressure drop over the pipe less the hydrostatic part (Pa), when there is a fluid.

@@ -4,6 +4,7 @@
 pub mod camera;
 pub mod detect;
 pub mod diagram;
+pub mod fluidization;
 pub mod footage;
 pub mod frames;
 pub mod h_lambda;
