@@ -1,17 +1,23 @@
 //! `fluidbed theta tracks.csv --out ANALYSIS`: granular temperature of wall particles per
-//! frame and axial bin (Eq. 3), the 10·log θ diagram, V_rms per bin (Eq. 4) and jams.
+//! frame and axial bin (Eq. 3), the 10·log θ diagram, V_rms per bin (Eq. 4), jams, and the
+//! bed height and waves from the beads seen (φ estimated from the detections, through the
+//! same bed-wave code as a simulation's: `fluidbed_tracking::waves`).
 
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
+use crate::waves::wave_params;
 use clap::Args;
 use fluidbed_sim::case_file::load_case;
 use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_tracking::diagram::{theta_diagram, DiagramScale};
 use fluidbed_tracking::jam::{jams, JamParams};
+use fluidbed_tracking::phi_field::PhiField;
 use fluidbed_tracking::spheres::SpheresReader;
 use fluidbed_tracking::theta::{frame_interval, theta, theta_db, Sample, ThetaParams};
 use fluidbed_tracking::tracks::read_csv;
 use fluidbed_tracking::wall_layer::{wall_layer_samples, WallSide};
+use fluidbed_tracking::waves::{analyse_waves, WaveSummary};
+use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -21,7 +27,9 @@ pub struct ThetaArgs {
     /// a simulation RUN directory: then its wall-layer spheres facing the camera (touching the
     /// wall within 0.1 d, world y < 0) are analysed directly, without camera or tracker.
     pub tracks: PathBuf,
-    /// Analysis directory to write: theta.csv, theta.png, vrms.csv, jams.csv, summary.toml.
+    /// Analysis directory to write: theta.csv, theta.png, vrms.csv, jams.csv, bed.csv (bed
+    /// height from the beads seen; packing fraction and Δp empty: images do not give them),
+    /// phi.csv (φ of the beads seen, for `fluidbed waves`), summary.toml.
     #[arg(long)]
     pub out: PathBuf,
     /// Axial bin length (mm) [default: 2 D = 50.8 mm].
@@ -41,6 +49,10 @@ pub struct ThetaArgs {
     /// Analyse up to this time (s) [default: the last frame].
     #[arg(long)]
     pub to: Option<f64>,
+    /// Bead (sphere) diameter d (mm): each detection counts as a sphere of d in φ, bins of d
+    /// [default: a RUN's particles.sphere_diameter_m, else the paper's 4.8 mm].
+    #[arg(long)]
+    pub sphere_diameter_mm: Option<f64>,
     /// A bin is jammed while its mean speed stays below this (m/s).
     #[arg(long, default_value_t = 0.005)]
     pub jam_speed_m_s: f64,
@@ -52,8 +64,8 @@ pub struct ThetaArgs {
     pub force: bool,
 }
 
-/// Wall-layer samples of every output of a simulation run.
-fn run_samples(run: &Path) -> Result<Vec<Sample>, CliError> {
+/// Wall-layer samples of every output of a simulation run, and its sphere diameter (m).
+fn run_samples(run: &Path) -> Result<(Vec<Sample>, f64), CliError> {
     let case =
         load_case(&run.join("case.toml"), &[]).map_err(|e| CliError::Input(e.to_string()))?;
     let mut reader = SpheresReader::open(&run.join("spheres.csv"))
@@ -67,7 +79,36 @@ fn run_samples(run: &Path) -> Result<Vec<Sample>, CliError> {
     {
         wall_layer_samples(&snap, r_pipe, gap, WallSide::Front, &mut out);
     }
-    Ok(out)
+    Ok((out, case.particles.sphere_diameter_m))
+}
+
+/// φ(z, t) of the beads seen, bins of `d_m` (see `PhiField::from_detections`).
+fn detected_phi(samples: &[Sample], tube_diameter_m: f64, d_m: f64) -> PhiField {
+    let mut frames: BTreeMap<u64, (f64, Vec<f64>)> = BTreeMap::new();
+    for s in samples {
+        let f = frames.entry(s.frame).or_insert((s.time_s, Vec::new()));
+        f.1.push(s.axial_mm * 1e-3);
+    }
+    let top_m = samples
+        .iter()
+        .map(|s| s.axial_mm * 1e-3)
+        .fold(0.0, f64::max);
+    PhiField::from_detections(
+        frames.into_values(),
+        tube_diameter_m,
+        top_m + 2.0 * d_m,
+        d_m,
+        0.5 * d_m,
+    )
+}
+
+/// bed.csv of an image analysis: the height per frame; packing fraction and Δp unknown.
+fn bed_csv(w: &WaveSummary) -> String {
+    let mut t = String::from("time_s,bed_height_m,packing_fraction,pressure_drop_pa\n");
+    for (time, h) in w.times_s.iter().zip(&w.height_m) {
+        let _ = writeln!(t, "{time},{h},,");
+    }
+    t
 }
 
 pub fn run(a: &ThetaArgs) -> CliResult {
@@ -83,11 +124,19 @@ pub fn run(a: &ThetaArgs) -> CliResult {
             )));
         }
     }
-    let samples = if a.tracks.is_dir() {
-        run_samples(&a.tracks)?
+    if let Some(d) = a.sphere_diameter_mm {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(CliError::Input(format!(
+                "--sphere-diameter-mm: expected a positive number, got {d}"
+            )));
+        }
+    }
+    let (samples, run_d_m) = if a.tracks.is_dir() {
+        let (s, d) = run_samples(&a.tracks)?;
+        (s, Some(d))
     } else {
         let half = 0.5 * a.tube_diameter_mm;
-        read_csv(&a.tracks)
+        let s = read_csv(&a.tracks)
             .map_err(CliError::Input)?
             .iter()
             .filter(|r| {
@@ -102,7 +151,8 @@ pub fn run(a: &ThetaArgs) -> CliResult {
                 u_m_s: r.u_m_s,
                 v_m_s: r.v_m_s,
             })
-            .collect()
+            .collect();
+        (s, None)
     };
     for (name, v) in [("--from", a.from), ("--to", a.to)] {
         if v.is_some_and(|t| !t.is_finite()) {
@@ -149,6 +199,13 @@ pub fn run(a: &ThetaArgs) -> CliResult {
         ..JamParams::default()
     };
     let jm = jams(&samples, &jp);
+    let d_m = a
+        .sphere_diameter_mm
+        .map(|d| d * 1e-3)
+        .or(run_d_m)
+        .unwrap_or(4.8e-3);
+    let phi = detected_phi(&samples, a.tube_diameter_mm * 1e-3, d_m);
+    let bed = analyse_waves(&phi, &wave_params(d_m));
     prepare_out_dir(&a.out, a.force)?;
     let failed = |e: std::io::Error| CliError::Failed(format!("{}: {e}", a.out.display()));
 
@@ -196,6 +253,8 @@ pub fn run(a: &ThetaArgs) -> CliResult {
         );
     }
     write_atomic(&a.out.join("jams.csv"), jc.as_bytes()).map_err(failed)?;
+    write_atomic(&a.out.join("bed.csv"), bed_csv(&bed).as_bytes()).map_err(failed)?;
+    write_atomic(&a.out.join("phi.csv"), phi.to_csv().as_bytes()).map_err(failed)?;
 
     let frame_dt = frame_interval(samples.iter().map(|s| s.time_s));
     let frames = samples
@@ -205,13 +264,23 @@ pub fn run(a: &ThetaArgs) -> CliResult {
         .len();
     let mean_theta = th.iter().map(|r| r.theta_m2_s2).sum::<f64>() / th.len().max(1) as f64;
     let mean_db = th.iter().map(|r| theta_db(r.theta_m2_s2)).sum::<f64>() / th.len().max(1) as f64;
-    let summary = format!(
+    let mut summary = format!(
         "# fluidbed theta summary\ntracks = \"{}\"\nsamples = {}\nframes = {}\nbins = {nbins}\nbin_mm = {}\nmean_theta_m2_s2 = {mean_theta}\nmean_theta_db = {mean_db}\njams = {}\n",
         a.tracks.display(),
         samples.len(),
         frames,
         a.bin_mm,
         jm.len()
+    );
+    let opt = |v: Option<f64>| v.map_or("nan".to_string(), |x| x.to_string());
+    let _ = write!(
+        summary,
+        "# bed from the beads seen (bed.csv, phi.csv; spheres of {d_m} m)\nmean_bed_height_m = {}\nc_up_m_s = {}\nc_down_m_s = {}\nlambda_m = {}\ntop_frequency_hz = {}\n",
+        bed.mean_height_m,
+        opt(bed.celerities.c_up_m_s),
+        opt(bed.celerities.c_down_m_s),
+        opt(bed.lambda_m),
+        opt(bed.top_frequency_hz)
     );
     write_atomic(&a.out.join("summary.toml"), summary.as_bytes()).map_err(failed)?;
     if let Some(scale) = DiagramScale::covering(&th, a.tube_diameter_mm, frame_dt) {
@@ -229,12 +298,13 @@ pub fn run(a: &ThetaArgs) -> CliResult {
         std::fs::rename(&tmp, &png).map_err(failed)?;
     }
     println!(
-        "{}: θ for {} frame-bins ({} bins of {} mm), mean 10 log θ = {mean_db:.1} dB, {} jams; theta.csv theta.png vrms.csv jams.csv summary.toml",
+        "{}: θ for {} frame-bins ({} bins of {} mm), mean 10 log θ = {mean_db:.1} dB, {} jams, mean bed height {:.1} mm; theta.csv theta.png vrms.csv jams.csv bed.csv phi.csv summary.toml",
         a.out.display(),
         th.len(),
         nbins,
         a.bin_mm,
-        jm.len()
+        jm.len(),
+        bed.mean_height_m * 1e3
     );
     Ok(())
 }

@@ -71,6 +71,14 @@ pub struct TrackArgs {
     /// Shortest track kept, in detections [default: 7, the velocity kernel's span].
     #[arg(long, value_name = "N")]
     pub min_length: Option<usize>,
+    /// Width w of the Gaussian-derivative velocity kernel exp(−k²/w²) (frames) [default: 1,
+    /// Kelley & Ouellette's]. Wider averages out position noise, and fast fluctuations with it.
+    #[arg(long, value_name = "FRAMES")]
+    pub velocity_width: Option<f64>,
+    /// Half-span L of the velocity kernel (frames) [default: 3, Kelley & Ouellette's; with
+    /// --velocity-width alone, 3 w rounded up].
+    #[arg(long, value_name = "FRAMES")]
+    pub velocity_span: Option<usize>,
     /// Largest distance (px) between a bead's predicted and found position [default: half a
     /// bead diameter].
     #[arg(long, value_name = "PX")]
@@ -224,6 +232,23 @@ pub fn run(args: &TrackArgs) -> CliResult {
     }
     if let Some(m) = args.min_length {
         cfg.link.min_length = m.max(1);
+    }
+    if let Some(w) = args.velocity_width {
+        if !(w.is_finite() && w > 0.0) {
+            return Err(input(format!(
+                "--velocity-width must be a positive number of frames, got {w}"
+            )));
+        }
+        cfg.velocity.filter_width = w;
+        cfg.velocity.fit_width = (3.0 * w).ceil() as usize;
+    }
+    if let Some(l) = args.velocity_span {
+        if l == 0 {
+            return Err(input(
+                "--velocity-span must be at least 1 frame".to_string(),
+            ));
+        }
+        cfg.velocity.fit_width = l;
     }
     if let Some(d) = args.max_disp_px {
         if !(d.is_finite() && d > 0.0) {

@@ -226,6 +226,20 @@ fn bad_input_exits_2_with_a_clear_message() {
         ],
         "px_per_mm",
     );
+    // A velocity kernel of no width.
+    expect_input_error(
+        &[
+            "track",
+            &d("ok"),
+            "--out",
+            &out,
+            cam[0],
+            cam[1],
+            "--velocity-width",
+            "0",
+        ],
+        "--velocity-width",
+    );
     // Nothing was written by any of these.
     assert!(!Path::new(&out).exists());
 }

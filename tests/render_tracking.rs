@@ -13,6 +13,7 @@ mod support;
 use common::fluidbed;
 use fluidbed_tracking::camera::Camera;
 use fluidbed_tracking::theta::{read_theta_csv, theta_db};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -95,8 +96,9 @@ fn score_of(dir: &Path, tracks: &Path) -> support::Score {
     )
 }
 
-/// Mean 10 log θ (dB) of `fluidbed theta INPUT --from FROM_S` (tracks.csv or a run).
-fn mean_theta_db(input: &Path, from_s: f64) -> f64 {
+/// `fluidbed theta INPUT --from FROM_S` (tracks.csv or a run): 10 log θ (dB) per (time in µs,
+/// bin) and the mean bed height of its bed.csv (m).
+fn theta_analysis(input: &Path, from_s: f64) -> (BTreeMap<(i64, usize), f64>, f64) {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("an");
     let o = fluidbed(&[
@@ -110,7 +112,37 @@ fn mean_theta_db(input: &Path, from_s: f64) -> f64 {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let rows = read_theta_csv(&out.join("theta.csv")).expect("theta.csv");
     assert!(rows.len() > 20, "only {} frame-bins", rows.len());
-    rows.iter().map(|r| theta_db(r.theta_m2_s2)).sum::<f64>() / rows.len() as f64
+    let db = rows
+        .iter()
+        .map(|r| {
+            (
+                ((r.time_s * 1e6).round() as i64, r.bin),
+                theta_db(r.theta_m2_s2),
+            )
+        })
+        .collect();
+    (db, mean_bed_height(&out.join("bed.csv"), from_s))
+}
+
+/// Mean of bed.csv's bed_height_m over the rows at or after `from_s`.
+fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
+    let text = std::fs::read_to_string(bed_csv).expect("bed.csv");
+    let h: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut f = l.split(',');
+            let t: f64 = f.next()?.parse().ok()?;
+            let h: f64 = f.next()?.parse().ok()?;
+            (t >= from_s - 1e-9).then_some(h)
+        })
+        .collect();
+    assert!(
+        !h.is_empty(),
+        "{}: no rows after {from_s} s",
+        bed_csv.display()
+    );
+    h.iter().sum::<f64>() / h.len() as f64
 }
 
 /// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99.
@@ -136,32 +168,58 @@ fn rendered_run_dark_is_tracked() {
 }
 
 /// Issue 7: θ from the tracks against θ from the run's wall layer (spheres touching the wall
-/// on the camera's side, their simulated velocities), the same bins and time window: from
-/// 0.4 s, once the bed has landed (before, the beads the camera sees — every bead at least
-/// half visible, the wall layer and the ones seen between them — fall differently from the
-/// wall layer alone, by up to 15 dB a frame, which no tracker can change). Target 1 dB; on
-/// this moving bed (direct θ ≈ −40 dB) the tracked θ is ≈ 1.5 dB high: the velocity error
-/// (≈ 0.013 m/s RMS, from 0.1–0.2 px position noise through a 1-frame Gaussian-derivative
-/// kernel) is comparable to the wall layer's fluctuations. Bound 2 dB: the issue's 1 dB is
-/// not met.
+/// on the camera's side, their simulated velocities), over the frame-bins both have (the
+/// tracker also sees beads a little inside the wall layer, in bins the wall layer does not
+/// reach), from 0.4 s, once the bed has landed (before, the beads the camera sees — every
+/// bead at least half visible, the wall layer and the ones seen between them — fall
+/// differently from the wall layer alone, by up to 15 dB a frame, which no tracker can
+/// change). Target 1 dB; on this moving bed (direct θ ≈ −40 dB) the tracked θ is ≈ 1.5 dB
+/// high: the velocity error (≈ 0.013 m/s RMS, from 0.1–0.2 px position noise through a
+/// 1-frame Gaussian-derivative kernel) is comparable to the wall layer's fluctuations. Bound
+/// 2 dB: the issue's 1 dB is not met.
+///
+/// Also issue 7: the bed height from the beads seen (theta's bed.csv) against the
+/// simulation's bed.csv, mean over the same window: within one bead diameter.
 #[test]
 fn tracked_theta_matches_direct_on_the_wall_layer() {
     let from_s = 0.4;
-    let direct = mean_theta_db(run_dir(), from_s);
+    let (direct, _) = theta_analysis(run_dir(), from_s);
+    let run_h = mean_bed_height(&run_dir().join("bed.csv"), from_s);
     let mut differences = vec![];
     for polarity in ["dark", "bright"] {
         let (_dir, tracks) = render_and_track(polarity);
-        let tracked = mean_theta_db(&tracks, from_s);
-        println!(
-            "{polarity}: mean 10 log θ tracked {tracked:.2} dB, direct {direct:.2} dB, difference {:+.2} dB",
-            tracked - direct
+        let (tracked, tracked_h) = theta_analysis(&tracks, from_s);
+        let common: Vec<(f64, f64)> = tracked
+            .iter()
+            .filter_map(|(k, t)| direct.get(k).map(|d| (*t, *d)))
+            .collect();
+        assert!(
+            common.len() > 20,
+            "{polarity}: only {} common frame-bins",
+            common.len()
         );
-        differences.push((polarity, tracked - direct));
+        let n = common.len() as f64;
+        let (mean_t, mean_d) = (
+            common.iter().map(|c| c.0).sum::<f64>() / n,
+            common.iter().map(|c| c.1).sum::<f64>() / n,
+        );
+        println!(
+            "{polarity}: mean 10 log θ over {} common frame-bins: tracked {mean_t:.2} dB, direct {mean_d:.2} dB, difference {:+.2} dB; bed height from the beads seen {:.1} mm, simulation {:.1} mm",
+            common.len(),
+            mean_t - mean_d,
+            tracked_h * 1e3,
+            run_h * 1e3
+        );
+        differences.push((polarity, mean_t - mean_d, tracked_h));
     }
-    for (polarity, diff_db) in differences {
+    for (polarity, diff_db, h) in differences {
         assert!(
             diff_db.abs() <= 2.0,
             "{polarity}: tracked − direct = {diff_db} dB"
+        );
+        assert!(
+            (h - run_h).abs() <= 4.8e-3,
+            "{polarity}: bed height from images {h} m, simulation {run_h} m"
         );
     }
 }

@@ -1,6 +1,7 @@
 //! The solids-fraction field φ(z, t) along the tube: the input of the bed-wave analysis
 //! (`waves.rs`). A simulation fills it from sphere centres and radii ([`PhiField::from_spheres`]);
-//! image analysis of movies fills the same struct directly, so both go through one analysis.
+//! image analysis of movies from the detected beads ([`PhiField::from_detections`]), so both go
+//! through one analysis.
 //!
 //! φ of a bin is the exact volume of every sphere slice inside the slab of the bin divided by
 //! the slab volume A·bin (A = π D²/4, D the tube's inner diameter) — the cross-section-averaged
@@ -139,6 +140,32 @@ impl PhiField {
         let mut f = PhiField::new(length_m, bin_m);
         for s in snapshots {
             f.push_snapshot(s, pipe_diameter_m);
+        }
+        f
+    }
+
+    /// φ estimated from the beads seen in images: each detection at axial position `z_m` counts
+    /// as a sphere of radius `sphere_radius_m` in a tube of inner diameter `pipe_diameter_m`;
+    /// `frames` gives each frame's time and detections. A camera sees the wall layer only, so
+    /// this φ is the visible beads' share of the solids fraction — smaller than the bed's,
+    /// by a factor that depends on the packing — while the bed height and the plugs, found
+    /// relative to the bed's own bulk and contrast, do not depend on that scale.
+    pub fn from_detections(
+        frames: impl IntoIterator<Item = (f64, Vec<f64>)>,
+        pipe_diameter_m: f64,
+        length_m: f64,
+        bin_m: f64,
+        sphere_radius_m: f64,
+    ) -> Self {
+        let mut f = PhiField::new(length_m, bin_m);
+        let area = 0.25 * PI * pipe_diameter_m * pipe_diameter_m;
+        let (origin, bin) = (f.origin_m(), f.bin_m);
+        for (t, zs) in frames {
+            let mut row = vec![0.0; f.bins()];
+            for z in zs {
+                add_sphere(&mut row, origin, bin, area, z, sphere_radius_m);
+            }
+            f.push_row(t, &row);
         }
         f
     }
@@ -440,6 +467,27 @@ mod tests {
                     velocity: [0.0; 3],
                 })
                 .collect(),
+        }
+    }
+
+    #[test]
+    fn detections_give_the_bed_height_whatever_their_share() {
+        // 1, 3 or 5 visible beads per layer of d = 4.8 mm, 21 layers (centres at (j + ½) d): H
+        // within d/4 of the top 21 d, whatever the number per layer.
+        let d: f64 = 0.0048;
+        let heights: Vec<f64> = [1usize, 3, 5]
+            .iter()
+            .map(|&per_layer| {
+                let layers = (0.1 / d).round() as usize;
+                let zs: Vec<f64> = (0..layers)
+                    .flat_map(|j| std::iter::repeat_n((j as f64 + 0.5) * d, per_layer))
+                    .collect();
+                let f = PhiField::from_detections([(0.0, zs)], 0.0254, 0.2, d / 4.0, d / 2.0);
+                f.bed_heights_m(d)[0] - layers as f64 * d
+            })
+            .collect();
+        for h in &heights {
+            assert!(h.abs() < d / 4.0, "H − top: {heights:?}");
         }
     }
 
