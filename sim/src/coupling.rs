@@ -195,7 +195,9 @@ impl Coupling {
     }
 
     /// Dynamic pressure difference between the inlet layer and the outlet (Pa): the bed's
-    /// buoyant weight per cross-section once fluidized.
+    /// buoyant weight per cross-section once fluidized. The bottom layer's centre is where
+    /// the fluid's discrete momentum balance starts (the first axial unknown sits above it),
+    /// so this is the Δp that balances the drag and the walls' force (tests/coupled.rs).
     pub fn pressure_drop_pa(&self) -> f64 {
         let g = &self.flow.grid;
         let mean_bottom = self.flow.p[..g.per_layer].iter().sum::<f64>() / g.per_layer as f64;

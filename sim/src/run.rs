@@ -377,6 +377,7 @@ impl Simulation {
             bed = self.bed();
             let dp = self.pressure_drop_pa();
             out.write_frame(&self.dem, kind, &bed, dp)?;
+            self.dem.reset_wall_force_mean();
             self.write_fluid_if_due(&mut out, done)?;
             if done - last_ck.0 >= ck_every {
                 checkpoint::save(dir, self, done, &out.state()?)?;

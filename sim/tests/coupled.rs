@@ -116,3 +116,73 @@ fn a_lone_sphere_settles_at_the_drag_curve_terminal_velocity() {
     assert!((u_t / 0.454 - 1.0).abs() < 0.10, "u_t = {u_t} m/s");
     assert!(spread < 0.02 * u_t, "still accelerating: {speeds:?}");
 }
+
+/// Time means over `samples` intervals of `every` DEM steps of Δp A (at the interval's end),
+/// the walls' axial force on the spheres (cylinder + distributor + top, mean over every
+/// step) and the buoyant weight (N).
+fn momentum_balance(sim: &mut Simulation, samples: usize, every: u64) -> (f64, f64, f64) {
+    let case = sim.case.clone();
+    let (mut dp_a, mut walls) = (0.0, 0.0);
+    for _ in 0..samples {
+        sim.dem.reset_wall_force_mean();
+        sim.advance(every);
+        dp_a += sim.pressure_drop_pa().unwrap() * case.pipe_area();
+        walls += sim
+            .dem
+            .mean_wall_forces_n()
+            .iter()
+            .map(|f| f.z)
+            .sum::<f64>();
+    }
+    let n = samples as f64;
+    (
+        dp_a / n,
+        walls / n,
+        case.buoyant_weight_pa() * case.pipe_area(),
+    )
+}
+
+/// The bed of 20 duos on the coupled test's grid (7 cells across, 0.12 m), the inlet ramped
+/// to `u_m_s` over 0.1 s after 0.5 s of settling; (Δp A + F_walls,z) / W over 0.8–0.9 s.
+fn bed_momentum_ratio(u_m_s: f64) -> f64 {
+    let set = [
+        format!("fluid.superficial_velocity_m_s={u_m_s}"),
+        "fluid.ramp_s=0.1".into(),
+        "time.settle_s=0.5".into(),
+        "time.end_s=1.0".into(),
+        "particles.count=20".into(),
+        "particles.insert_z_min_m=0.01".into(),
+    ];
+    let case = parse_case(CASE, "coupled.toml", &set).unwrap();
+    let mut sim = Simulation::new(&case, 1).unwrap();
+    sim.advance((0.8 / case.time.dem_dt_s).round() as u64);
+    let (dp_a, walls, w) = momentum_balance(&mut sim, 100, 1000);
+    println!(
+        "U = {u_m_s} m/s: Δp A = {dp_a:.5} N, walls on spheres {walls:.5} N, buoyant weight {w:.5} N: Δp A / W = {:.4}, (Δp A + walls) / W = {:.4}",
+        dp_a / w,
+        (dp_a + walls) / w
+    );
+    assert!(
+        dp_a > 0.2 * w,
+        "the flow carries part of the bed: Δp A = {dp_a} N"
+    );
+    (dp_a + walls) / w
+}
+
+#[test]
+fn pressure_drop_and_wall_forces_carry_the_buoyant_weight() {
+    // Momentum of the whole bed: Δp A + F_walls,z = buoyant weight (Set II: the pressure
+    // gradient acts on both phases, the drag is internal), within 5 % — at rest on the
+    // distributor with water flowing through it at half U_if (0.963 measured), and fluidized
+    // at 0.2 m/s (1.033; Δp A / W alone 1.008). The residue: the fluid's momentum in the half cell below the first
+    // axial unknown, the empty pipe's wall shear, the particles' viscous and added-mass
+    // forces (not returned to the fluid, as in CFDEM) and the time-averaging. With the
+    // interstitial (non-conservative) advection the fluidized ratio was 1.236.
+    for u in [0.06, 0.2] {
+        let r = bed_momentum_ratio(u);
+        assert!(
+            (r - 1.0).abs() < 0.05,
+            "U = {u} m/s: (Δp A + walls) / W = {r}"
+        );
+    }
+}

@@ -20,6 +20,23 @@ pub fn register_fonts() {
     });
 }
 
+/// Draws the legend of `chart`'s labelled series at `position`: a black border on a
+/// translucent white box, labels in `font_px` sans-serif — the look of every fluidbed plot.
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
+    font_px: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.85))
+        .label_font(("sans-serif", font_px))
+        .draw()
+        .map_err(|e| format!("legend: {e}"))
+}
+
 /// Draws a `size` (px) PNG figure with `draw` and writes it to `out` atomically (temporary
 /// file in the same directory, then rename), readable by all like the other results.
 pub fn draw_png_atomic<T>(

@@ -16,7 +16,7 @@
 //! Richardson–Zaki: with ε = 1 − V_s / (A H) per bin, ln U = ln U_t + n ln ε fitted by least
 //! squares over the bins with U ≥ `rz_min_u_over_uif` × the onset velocity.
 
-use crate::diagram::draw_png_atomic;
+use crate::diagram::{draw_legend, draw_png_atomic};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -379,14 +379,7 @@ pub fn draw_fluidization(
                     ))
                     .map_err(e)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(e)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 13)?;
         }
         Ok(())
     })

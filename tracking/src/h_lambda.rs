@@ -2,7 +2,7 @@
 //! point per case, ours beside the paper's. `reproduce` calls [`draw_h_lambda`] with one
 //! [`CasePoint`] per case it ran and the paper's values of the same cases.
 
-use crate::diagram::draw_png_atomic;
+use crate::diagram::{draw_legend, draw_png_atomic};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -118,14 +118,7 @@ pub fn draw_h_lambda(ours: &[CasePoint], paper: &[CasePoint], out: &Path) -> Res
                     }),
                 )
                 .map_err(e)?;
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(e)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 13)?;
         }
         Ok(drawn)
     })

@@ -3,7 +3,7 @@
 //! one "element"), drawn as one polyline per element, one colour each — axial position
 //! against transverse position (`Side`) or against time (`Time`), lengths in tube diameters D.
 
-use crate::diagram::draw_png_atomic;
+use crate::diagram::{draw_legend, draw_png_atomic};
 use crate::spheres::{SpheresError, SpheresReader};
 use crate::tracks::TrackRow;
 use plotters::prelude::*;
@@ -262,14 +262,7 @@ pub fn draw_trajectories(
             drawn += 1;
         }
         if paths.len() <= 20 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .label_font(("sans-serif", 12))
-                .draw()
-                .map_err(e)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
         }
         Ok(drawn)
     })

@@ -281,19 +281,46 @@ impl Flow {
                 };
                 lap += (wn - wc) * inv_dx2;
             }
-            // Upwind advection w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y (transverse velocities averaged
-            // to the w location).
-            let dwdz = if wc > 0.0 { wc - w_below } else { w_above - wc } * inv_dx;
-            let ubar = self.face_avg_transverse(c, 0);
-            let vbar = self.face_avg_transverse(c, 1);
-            let dwdx = self.upwind_diff(&self.w, c, 0, ubar, wc) * inv_dx;
-            let dwdy = self.upwind_diff(&self.w, c, 2, vbar, wc) * inv_dx;
+            // Advection in the conservative upwind form of the volume-averaged equations,
+            // ε (u·∇)w = ∇·(ε u w) − w ∇·(ε u), on the w cell (from the centre of c to the
+            // centre of the cell above): its face fluxes are the means of the two cells'
+            // ε-weighted face fluxes, so they balance exactly where the projection made
+            // ∇·(ε u) = 0, and the inflowing side's w is carried. The interstitial form
+            // w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y does not conserve momentum where ε varies (bed
+            // top, plug edges): there it put ≈ 10 % of the bed's weight into the pressure
+            // drop.
             let (e, k) = (self.face(&self.eps, c, 2), self.face(&self.ksl, c, 2));
+            let above = (nbc[5] != NONE).then_some(nbc[5] as usize);
+            let fz = |x: usize| self.face(&self.eps, x, 2) * self.w[x];
+            let f_below = if nbc[4] == NONE {
+                self.w_inlet
+            } else {
+                fz(nbc[4] as usize)
+            };
+            let mean = |here: f64, up: Option<f64>| up.map_or(here, |u| 0.5 * (here + u));
+            let flux_bottom = 0.5 * (f_below + fz(c));
+            let flux_top = mean(fz(c), above.map(fz));
+            let mut inflow =
+                flux_bottom.max(0.0) * (wc - w_below) + flux_top.min(0.0) * (w_above - wc);
+            for (axis, vel) in [(0usize, &self.u), (1, &self.v)] {
+                let f = |x: usize| self.face(&self.eps, x, axis) * vel[x];
+                let side = |x: u32| (x != NONE).then_some(x as usize);
+                // + side: the +faces of c and of the cell above.
+                let plus = mean(f(c), above.map(f));
+                if let Some(nb) = side(nbc[2 * axis + 1]) {
+                    inflow += plus.min(0.0) * (self.w[nb] - wc);
+                }
+                // − side: the +faces of the − neighbours of c and of the cell above.
+                if let Some(nb) = side(nbc[2 * axis]) {
+                    let up = above.and_then(|a| side(self.nb[a][2 * axis]));
+                    let minus = mean(f(nb), up.map(f));
+                    inflow += minus.max(0.0) * (wc - self.w[nb]);
+                }
+            }
+            let advection = inflow * inv_dx / e;
             let drag = dt * k / e;
-            w_new[c] = (wc
-                + dt * (nu * lap - wc * dwdz - ubar * dwdx - vbar * dwdy)
-                + drag * self.face_us(c, 2))
-                / (1.0 + drag);
+            w_new[c] =
+                (wc + dt * (nu * lap - advection) + drag * self.face_us(c, 2)) / (1.0 + drag);
             // --- transverse velocities at the +x and +y faces (0 on wall faces).
             for (vel, out, d, axis) in [
                 (&self.u, &mut u_new, 1usize, 0usize),
@@ -378,32 +405,6 @@ impl Flow {
         };
         (flux(0, c, &self.u) - u_w + flux(1, c, &self.v) - v_s + flux(2, c, &self.w) - w_b)
             / self.grid.dx_m
-    }
-
-    /// Transverse velocity (axis 0: u, 1: v) averaged to the +z face of c.
-    fn face_avg_transverse(&self, c: usize, axis: usize) -> f64 {
-        let (vel, minus) = if axis == 0 {
-            (&self.u, 0)
-        } else {
-            (&self.v, 2)
-        };
-        let above = self.nb[c][5];
-        let mut sum = vel[c];
-        let mut cnt = 1.0;
-        if self.nb[c][minus] != NONE {
-            sum += vel[self.nb[c][minus] as usize];
-            cnt += 1.0;
-        }
-        if above != NONE {
-            let a = above as usize;
-            sum += vel[a];
-            cnt += 1.0;
-            if self.nb[a][minus] != NONE {
-                sum += vel[self.nb[a][minus] as usize];
-                cnt += 1.0;
-            }
-        }
-        2.0 * sum / cnt * 0.5
     }
 
     /// Upwind difference of `field` at c along the direction pair starting at `minus`

@@ -131,6 +131,13 @@ pub struct DemState {
     /// Worker threads when `params.threads > 1` (started again after a resume).
     #[serde(skip)]
     team: Option<Arc<SpinTeam>>,
+    /// Sum of the walls' forces over the steps since the last
+    /// [`DemState::reset_wall_force_mean`] (N), and those steps. Not in checkpoints: the run
+    /// resets them at every output, and checkpoints are written right after one.
+    #[serde(skip)]
+    wall_force_sum: [Vector3<f64>; WALLS],
+    #[serde(skip)]
+    wall_force_steps: u64,
 }
 
 impl DemState {
@@ -148,6 +155,8 @@ impl DemState {
             steps_origin: 0,
             scratch: Vec::new(),
             team: None,
+            wall_force_sum: [Vector3::zeros(); WALLS],
+            wall_force_steps: 0,
         }
     }
 
@@ -241,6 +250,11 @@ impl DemState {
             self.rebuild_neighbors();
         }
         self.compute_forces();
+        let walls = self.wall_forces_n();
+        for (sum, f) in self.wall_force_sum.iter_mut().zip(walls) {
+            *sum += f;
+        }
+        self.wall_force_steps += 1;
         self.finish_step(0.5 * dt);
         self.steps += 1;
         // Step count × dt: no round-off drift over millions of steps. When 1/dt is an
@@ -419,6 +433,7 @@ impl DemState {
         for buf in &mut self.scratch {
             buf.acc.clear();
             buf.acc.resize(n, (Vector3::zeros(), Vector3::zeros()));
+            buf.wall_force = [Vector3::zeros(); WALLS];
         }
         // Split spheres into `threads` ranges with about equal numbers of pairs.
         let nl = &mut self.neighbors;
@@ -466,6 +481,36 @@ impl DemState {
         run_chunks(&mut self.team, threads, jobs, |(lo, hi, sh, wsh, buf)| {
             ctx.run(*lo, *hi, sh, wsh, buf)
         });
+    }
+
+    /// Force of each wall ([`Wall`] order: cylinder, distributor, top) on all spheres in the
+    /// latest force evaluation (N). With the fluid's pressure drop it closes the bed's
+    /// momentum balance: Δp A = buoyant weight + the walls' downward force.
+    pub fn wall_forces_n(&self) -> [Vector3<f64>; WALLS] {
+        let mut total = [Vector3::zeros(); WALLS];
+        for buf in &self.scratch {
+            for (t, f) in total.iter_mut().zip(&buf.wall_force) {
+                *t += f;
+            }
+        }
+        total
+    }
+
+    /// Mean force of each wall on all spheres over the steps since the last
+    /// [`DemState::reset_wall_force_mean`] (N) — contact forces are impulsive, so a sample at
+    /// one step says little; the latest force when no step was taken since.
+    pub fn mean_wall_forces_n(&self) -> [Vector3<f64>; WALLS] {
+        if self.wall_force_steps == 0 {
+            return self.wall_forces_n();
+        }
+        let n = self.wall_force_steps as f64;
+        self.wall_force_sum.map(|f| f / n)
+    }
+
+    /// Starts a new averaging interval of [`DemState::mean_wall_forces_n`].
+    pub fn reset_wall_force_mean(&mut self) {
+        self.wall_force_sum = [Vector3::zeros(); WALLS];
+        self.wall_force_steps = 0;
     }
 
     /// Total kinetic energy, translational + rotational (J).
@@ -671,6 +716,8 @@ fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
 struct ForceScratch {
     /// Force and torque accumulated on each sphere.
     acc: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// Total force of each wall on this worker's spheres (N).
+    wall_force: [Vector3<f64>; WALLS],
     /// Contacts found this step: pair index, i, j, centre offset, and the staged scalars.
     pair: Vec<u32>,
     i: Vec<u32>,
@@ -827,8 +874,9 @@ impl ForceContext<'_> {
                     m_eff_kg: mi,
                 };
                 let cf = hertz_mindlin(&self.params.pw, &input, &mut hist[wall as usize], dt);
-                buf[i].0 += cf.force;
-                buf[i].1 += (n * ci).cross(&cf.force) + cf.rolling_torque;
+                sc.wall_force[wall as usize] += cf.force;
+                sc.acc[i].0 += cf.force;
+                sc.acc[i].1 += (n * ci).cross(&cf.force) + cf.rolling_torque;
             }
             for (w, t) in touched.iter().enumerate() {
                 if !t {

@@ -9,6 +9,7 @@ pub mod vtk;
 
 use crate::bed::BedMeasure;
 use crate::cfd::flow::Flow;
+use crate::dem::walls::Wall;
 use crate::dem::DemState;
 use atomic::{remove_stale_temporaries, write_atomic};
 use std::fs::{File, OpenOptions};
@@ -20,7 +21,7 @@ pub const ELEMENTS_HEADER: &str =
     "frame,time_s,element,kind,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s,wx,wy,wz";
 pub const SPHERES_HEADER: &str = "frame,time_s,element,sphere,x_m,y_m,z_m,r_m,vx_m_s,vy_m_s,vz_m_s";
 pub const BED_HEADER: &str =
-    "time_s,bed_height_m,packing_fraction,pressure_drop_pa,bulk_packing_fraction,kinetic_energy_j";
+    "time_s,bed_height_m,packing_fraction,pressure_drop_pa,bulk_packing_fraction,kinetic_energy_j,wall_force_z_n,distributor_force_z_n";
 
 /// Where a [`RunWriter`] stands: what a checkpoint needs to reopen the tables at the same
 /// byte and go on as if never stopped.
@@ -189,13 +190,16 @@ impl RunWriter {
             }
         }
         let dp = pressure_drop_pa.map(|v| v.to_string()).unwrap_or_default();
+        let walls = dem.mean_wall_forces_n();
         writeln!(
             self.bed,
-            "{t},{},{},{dp},{},{}",
+            "{t},{},{},{dp},{},{},{},{}",
             bed.height_m,
             bed.packing_fraction,
             bed.bulk_fraction,
-            dem.kinetic_energy()
+            dem.kinetic_energy(),
+            walls[Wall::Cylinder as usize].z,
+            walls[Wall::Bottom as usize].z
         )?;
         // bed.csv.part is small: keep it current so a long run can be watched.
         self.bed.flush()?;
