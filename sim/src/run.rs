@@ -171,18 +171,9 @@ impl Simulation {
         })
     }
 
-    /// Inlet mean velocity at time `t_s`: still liquid while settling, then a linear ramp
-    /// to U over `fluid.ramp_s` (paper: 1 s).
+    /// Inlet mean velocity at time `t_s` (see [`Case::inlet_velocity_m_s`]).
     pub fn inlet_velocity(&self, t_s: f64) -> f64 {
-        let f = &self.case.fluid;
-        let since = t_s - self.case.time.settle_s;
-        if since <= 0.0 {
-            0.0
-        } else if since >= f.ramp_s || f.ramp_s == 0.0 {
-            f.superficial_velocity_m_s
-        } else {
-            f.superficial_velocity_m_s * since / f.ramp_s
-        }
+        self.case.inlet_velocity_m_s(t_s)
     }
 
     /// Pressure drop over the pipe less the hydrostatic part (Pa), when there is a fluid.
@@ -386,6 +377,7 @@ impl Simulation {
             bed = self.bed();
             let dp = self.pressure_drop_pa();
             out.write_frame(&self.dem, kind, &bed, dp)?;
+            self.dem.reset_wall_force_mean();
             self.write_fluid_if_due(&mut out, done)?;
             if done - last_ck.0 >= ck_every {
                 checkpoint::save(dir, self, done, &out.state()?)?;
