@@ -146,7 +146,7 @@ fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
 }
 
 /// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99.
-/// Reached here (docs/tracking.md): all but recall, which is 0.964 bright and 0.974 dark
+/// Reached here (docs/tracking.md): all but recall, which is 0.973 bright and 0.975 dark
 /// (beads 50–60 % visible behind nearer ones are the ones missed); the recall bounds below
 /// are those figures rounded down — the issue's 0.99 is not met yet.
 fn check(polarity: &str, min_recall: f64) {
@@ -173,10 +173,10 @@ fn rendered_run_dark_is_tracked() {
 /// reach), from 0.4 s, once the bed has landed (before, the beads the camera sees — every
 /// bead at least half visible, the wall layer and the ones seen between them — fall
 /// differently from the wall layer alone, by up to 15 dB a frame, which no tracker can
-/// change). Target 1 dB; on this moving bed (direct θ ≈ −40 dB) the tracked θ is ≈ 1.5 dB
-/// high: the velocity error (≈ 0.013 m/s RMS, from 0.1–0.2 px position noise through a
-/// 1-frame Gaussian-derivative kernel) is comparable to the wall layer's fluctuations. Bound
-/// 2 dB: the issue's 1 dB is not met.
+/// change). Target 1 dB; on this moving bed (direct θ ≈ −34 dB) the tracked θ is 1.1–1.3 dB
+/// high. Not mainly velocity noise (≈ 0.014 m/s RMS): a kernel twice as wide removes only
+/// 0.2 dB of it; the tracker also sees beads just inside the wall layer, which move
+/// differently from those touching the wall. Bound 2 dB: the issue's 1 dB is not met.
 ///
 /// Also issue 7: the bed height from the beads seen (theta's bed.csv) against the
 /// simulation's bed.csv, mean over the same window: within one bead diameter.
