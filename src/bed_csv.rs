@@ -13,6 +13,9 @@ pub struct BedRow {
     pub packing_fraction: f64,
     /// Pressure drop over the pipe less hydrostatics (Pa); NaN in a dry run's empty cell.
     pub pressure_drop_pa: f64,
+    /// Mean axial force of the tube wall plus the distributor on the spheres (N), in runs
+    /// that write it (`wall_force_z_n`, `distributor_force_z_n`).
+    pub walls_force_z_n: Option<f64>,
 }
 
 /// bed.csv of `run`, or bed.csv.part of a run still writing (flagged `true`).
@@ -51,6 +54,10 @@ pub fn read_bed_csv(run: &Path) -> Result<Vec<BedRow>, CliError> {
         col("packing_fraction")?,
         col("pressure_drop_pa")?,
     ];
+    let wall_cols = [
+        header.iter().position(|h| *h == "wall_force_z_n"),
+        header.iter().position(|h| *h == "distributor_force_z_n"),
+    ];
     let last = text.lines().count().saturating_sub(1);
     let mut rows = Vec::new();
     for (i, line) in lines {
@@ -70,11 +77,29 @@ pub fn read_bed_csv(run: &Path) -> Result<Vec<BedRow>, CliError> {
                 }
             }
         }
+        let walls = match wall_cols {
+            [Some(a), Some(b)] => {
+                let num = |k: usize| f.get(k).and_then(|x| x.trim().parse::<f64>().ok());
+                match (num(a), num(b)) {
+                    (Some(x), Some(y)) => Some(x + y),
+                    _ if partial && i == last => return Ok(rows),
+                    _ => {
+                        return Err(CliError::Input(format!(
+                            "{}:{}: columns `wall_force_z_n`, `distributor_force_z_n`: expected numbers",
+                            path.display(),
+                            i + 1
+                        )))
+                    }
+                }
+            }
+            _ => None,
+        };
         rows.push(BedRow {
             time_s: v[0],
             bed_height_m: v[1],
             packing_fraction: v[2],
             pressure_drop_pa: v[3],
+            walls_force_z_n: walls,
         });
     }
     Ok(rows)

@@ -65,6 +65,7 @@ pub fn run(a: &FluidizationArgs) -> CliResult {
             velocity_m_s: case.inlet_velocity_m_s(r.time_s),
             bed_height_m: r.bed_height_m,
             pressure_drop_pa: r.pressure_drop_pa,
+            walls_pa: r.walls_force_z_n.map(|f| f / case.pipe_area()),
         })
         .collect();
     let params = FluidizationParams {
@@ -112,16 +113,21 @@ pub fn run(a: &FluidizationArgs) -> CliResult {
 
 fn csv_text(c: &FluidizationCurve, weight_pa: f64) -> String {
     let mut t = String::from(
-        "u_m_s,bed_height_m,pressure_drop_pa,pressure_over_buoyant_weight,solids_fraction,samples\n",
+        "u_m_s,bed_height_m,pressure_drop_pa,pressure_over_buoyant_weight,walls_pa,solids_fraction,samples\n",
     );
     for q in &c.points {
         let _ = writeln!(
             t,
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{}",
             q.velocity_m_s,
             q.bed_height_m,
             q.pressure_drop_pa,
             q.pressure_drop_pa / weight_pa,
+            if q.walls_pa.is_finite() {
+                q.walls_pa.to_string()
+            } else {
+                String::new()
+            },
             q.solids_fraction,
             q.samples
         );
@@ -169,6 +175,17 @@ fn summary_toml(
         "plateau_over_buoyant_weight = {:.4}",
         c.plateau_pa / weight_pa
     );
+    if c.plateau_with_walls_pa.is_finite() {
+        let _ = writeln!(
+            t,
+            "# Δp plus the walls' axial force per area (bed.csv's wall and distributor columns)"
+        );
+        let _ = writeln!(
+            t,
+            "plateau_with_walls_over_buoyant_weight = {:.4}",
+            c.plateau_with_walls_pa / weight_pa
+        );
+    }
     match c.richardson_zaki {
         Some(rz) => {
             let _ = writeln!(t, "richardson_zaki_n = {:.4}", rz.n);

@@ -16,7 +16,8 @@ fn toml_value(text: &str, key: &str) -> f64 {
 
 /// 300 duos (the paper's duo300: V_s = 600 spheres of 4.8 mm) settled at h0 = 0.141 m, the inlet
 /// ramped from 0 to 0.22 m/s over 20 s after 1 s of settling: a fixed bed (Δp = aU + bU²)
-/// up to U_if = 0.104 m/s, then Δp = 1.05 W and H from U = U_t ε^n with n = 2.39.
+/// up to U_if = 0.104 m/s, then Δp = 1.05 W and H from U = U_t ε^n with n = 2.39; the walls'
+/// force makes up the rest of W.
 fn ramp_run(dir: &Path) {
     std::fs::create_dir_all(dir).unwrap();
     std::fs::write(
@@ -31,7 +32,7 @@ fn ramp_run(dir: &Path) {
     let eps0 = 1.0 - vs / (area * h0);
     let u_t = u_if / eps0.powf(n);
     let mut csv = String::from(
-        "time_s,bed_height_m,packing_fraction,pressure_drop_pa,bulk_packing_fraction,kinetic_energy_j\n",
+        "time_s,bed_height_m,packing_fraction,pressure_drop_pa,bulk_packing_fraction,kinetic_energy_j,wall_force_z_n,distributor_force_z_n\n",
     );
     for i in 0..=2100 {
         let t = i as f64 * 0.01;
@@ -45,9 +46,16 @@ fn ramp_run(dir: &Path) {
         };
         // Fluctuations of ±1 %, as a bubbling bed's.
         let wiggle = 1.0 + 0.01 * (7.3 * t).sin();
+        // The walls hold what the flow does not: the distributor below U_if, the tube wall
+        // (−0.05 W, friction on a rising bed) above it.
+        let (wall, distributor) = if u < u_if {
+            (0.0, (w - dp * wiggle) * area)
+        } else {
+            ((w - dp * wiggle) * area, 0.0)
+        };
         let _ = writeln!(
             csv,
-            "{t},{},{},{},0,0",
+            "{t},{},{},{},0,0,{wall},{distributor}",
             h * wiggle,
             vs / (area * h),
             dp * wiggle
@@ -79,6 +87,9 @@ fn ramp_gives_u_if_plateau_and_richardson_zaki() {
     // The plateau is the prescribed 1.05 W within 1 %.
     let r = toml_value(&t, "plateau_over_buoyant_weight");
     assert!((r / 1.05 - 1.0).abs() < 0.01, "{r}");
+    // With the walls' force the support is the weight itself.
+    let r = toml_value(&t, "plateau_with_walls_over_buoyant_weight");
+    assert!((r - 1.0).abs() < 1e-3, "{r}");
     // n within 5 % of 2.39.
     let n = toml_value(&t, "richardson_zaki_n");
     assert!((n / 2.39 - 1.0).abs() < 0.05, "{n}");

@@ -29,6 +29,9 @@ pub struct RampSample {
     pub bed_height_m: f64,
     /// Pressure drop over the bed (Pa).
     pub pressure_drop_pa: f64,
+    /// Axial force of the walls on the bed per tube cross-section (Pa), when known: with Δp
+    /// it carries the buoyant weight.
+    pub walls_pa: Option<f64>,
 }
 
 /// Parameters; `Default` documents the values used.
@@ -74,6 +77,8 @@ pub struct CurvePoint {
     pub pressure_drop_pa: f64,
     /// Solids fraction φ = V_s / (A H).
     pub solids_fraction: f64,
+    /// Mean walls' force per area (Pa); NaN when the samples had none.
+    pub walls_pa: f64,
     pub samples: usize,
 }
 
@@ -105,6 +110,9 @@ pub struct FluidizationCurve {
     pub u_if_pressure_m_s: Option<f64>,
     /// Median Δp of the top of the velocity range (Pa).
     pub plateau_pa: f64,
+    /// Median of Δp + the walls' force per area over the same bins (Pa): the bed's whole
+    /// support, which should be its buoyant weight; NaN without wall forces.
+    pub plateau_with_walls_pa: f64,
     /// Fixed-bed branch Δp = a U + b U²: (a in Pa s/m, b in Pa s²/m²).
     pub fixed_bed_ab: Option<(f64, f64)>,
     pub richardson_zaki: Option<RichardsonZaki>,
@@ -138,6 +146,13 @@ pub fn fluidization_curve(
         .map(|q| q.pressure_drop_pa)
         .collect();
     let plateau_pa = median(&mut top);
+    let mut top_support: Vec<f64> = points
+        .iter()
+        .filter(|q| q.velocity_m_s >= (1.0 - p.plateau_fraction) * u_max)
+        .map(|q| q.pressure_drop_pa + q.walls_pa)
+        .filter(|v| v.is_finite())
+        .collect();
+    let plateau_with_walls_pa = median(&mut top_support);
     let fixed: Vec<&CurvePoint> = points
         .iter()
         .take_while(|q| q.pressure_drop_pa < p.fixed_bed_fraction * plateau_pa)
@@ -167,23 +182,28 @@ pub fn fluidization_curve(
         u_if_height_m_s,
         u_if_pressure_m_s,
         plateau_pa,
+        plateau_with_walls_pa,
         fixed_bed_ab,
         richardson_zaki,
     })
 }
 
 fn bin_by_velocity(samples: &[RampSample], p: &FluidizationParams) -> Vec<CurvePoint> {
-    let mut sums: Vec<[f64; 4]> = Vec::new();
+    let mut sums: Vec<[f64; 6]> = Vec::new();
     for s in samples.iter().filter(|s| s.velocity_m_s > 0.0) {
         let b = (s.velocity_m_s / p.bin_m_s) as usize;
         if sums.len() <= b {
-            sums.resize(b + 1, [0.0; 4]);
+            sums.resize(b + 1, [0.0; 6]);
         }
         let acc = &mut sums[b];
         acc[0] += s.velocity_m_s;
         acc[1] += s.bed_height_m;
         acc[2] += s.pressure_drop_pa;
         acc[3] += 1.0;
+        if let Some(w) = s.walls_pa {
+            acc[4] += w;
+            acc[5] += 1.0;
+        }
     }
     sums.iter()
         .filter(|a| a[3] > 0.0)
@@ -194,6 +214,7 @@ fn bin_by_velocity(samples: &[RampSample], p: &FluidizationParams) -> Vec<CurveP
                 bed_height_m: h,
                 pressure_drop_pa: a[2] / a[3],
                 solids_fraction: p.solid_volume_m3 / (p.area_m2 * h),
+                walls_pa: if a[5] > 0.0 { a[4] / a[5] } else { f64::NAN },
                 samples: a[3] as usize,
             }
         })
@@ -411,6 +432,7 @@ mod tests {
                     velocity_m_s: u,
                     bed_height_m: h * wiggle,
                     pressure_drop_pa: dp * wiggle,
+                    walls_pa: Some(w - dp * wiggle),
                 }
             })
             .collect()
