@@ -62,36 +62,31 @@ pub fn read_bed_csv(run: &Path) -> Result<Vec<BedRow>, CliError> {
     let mut rows = Vec::new();
     for (i, line) in lines {
         let f: Vec<&str> = line.split(',').collect();
+        // A number, or None for the cut last line of a run still writing.
+        let number = |k: usize| -> Result<Option<f64>, CliError> {
+            match f.get(k).map(|s| s.trim().parse::<f64>()) {
+                Some(Ok(x)) => Ok(Some(x)),
+                _ if partial && i == last => Ok(None),
+                _ => Err(CliError::Input(format!(
+                    "{}:{}: column `{}` is not a number",
+                    path.display(),
+                    i + 1,
+                    header[k]
+                ))),
+            }
+        };
         let mut v = [0.0; 4];
         for (slot, &k) in v.iter_mut().zip(&cols) {
-            match f.get(k).map(|s| s.trim().parse::<f64>()) {
-                Some(Ok(x)) => *slot = x,
-                _ if partial && i == last => return Ok(rows),
-                _ => {
-                    return Err(CliError::Input(format!(
-                        "{}:{}: column `{}` is not a number",
-                        path.display(),
-                        i + 1,
-                        header[k]
-                    )))
-                }
+            match number(k)? {
+                Some(x) => *slot = x,
+                None => return Ok(rows),
             }
         }
         let walls = match wall_cols {
-            [Some(a), Some(b)] => {
-                let num = |k: usize| f.get(k).and_then(|x| x.trim().parse::<f64>().ok());
-                match (num(a), num(b)) {
-                    (Some(x), Some(y)) => Some(x + y),
-                    _ if partial && i == last => return Ok(rows),
-                    _ => {
-                        return Err(CliError::Input(format!(
-                            "{}:{}: columns `wall_force_z_n`, `distributor_force_z_n`: expected numbers",
-                            path.display(),
-                            i + 1
-                        )))
-                    }
-                }
-            }
+            [Some(a), Some(b)] => match (number(a)?, number(b)?) {
+                (Some(x), Some(y)) => Some(x + y),
+                _ => return Ok(rows),
+            },
             _ => None,
         };
         rows.push(BedRow {

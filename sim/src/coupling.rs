@@ -159,6 +159,11 @@ impl Coupling {
     /// exchange and the viscous acceleration ν∇²u (0 when the force is off) (m/s²); keeps the
     /// velocities for the next exchange.
     fn fluid_accelerations(&mut self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        if self.added_mass == 0.0 && !self.viscous_force {
+            // Neither force acts: skip the finite differences over every cell.
+            let zeros = vec![[0.0; 3]; self.flow.grid.len()];
+            return (zeros.clone(), zeros);
+        }
         let now = self.flow.cell_velocities();
         let (adv, lap) = self.flow.advection_and_laplacian(&now);
         let dt = self.flow.params.dt_s;

@@ -140,19 +140,17 @@ pub fn fluidization_curve(
         .find(|q| q.bed_height_m >= start_height_m * (1.0 + p.onset_rise))
         .map(|q| q.velocity_m_s);
     let u_max = points.last().map_or(0.0, |q| q.velocity_m_s);
-    let mut top: Vec<f64> = points
+    let top: Vec<&CurvePoint> = points
         .iter()
         .filter(|q| q.velocity_m_s >= (1.0 - p.plateau_fraction) * u_max)
-        .map(|q| q.pressure_drop_pa)
         .collect();
-    let plateau_pa = median(&mut top);
-    let mut top_support: Vec<f64> = points
+    let plateau_pa = median(&mut top.iter().map(|q| q.pressure_drop_pa).collect::<Vec<_>>());
+    let mut support: Vec<f64> = top
         .iter()
-        .filter(|q| q.velocity_m_s >= (1.0 - p.plateau_fraction) * u_max)
         .map(|q| q.pressure_drop_pa + q.walls_pa)
         .filter(|v| v.is_finite())
         .collect();
-    let plateau_with_walls_pa = median(&mut top_support);
+    let plateau_with_walls_pa = median(&mut support);
     let fixed: Vec<&CurvePoint> = points
         .iter()
         .take_while(|q| q.pressure_drop_pa < p.fixed_bed_fraction * plateau_pa)

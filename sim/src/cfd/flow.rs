@@ -143,6 +143,18 @@ impl Flow {
         }
     }
 
+    /// Superficial velocity ε u through the + face of c along `axis` (m/s): the flux that
+    /// continuity, the flow rate and the conservative advection all use.
+    #[inline]
+    fn face_flux(&self, c: usize, axis: usize) -> f64 {
+        let vel = match axis {
+            0 => &self.u,
+            1 => &self.v,
+            _ => &self.w,
+        };
+        self.face(&self.eps, c, axis) * vel[c]
+    }
+
     #[inline]
     fn face_us(&self, c: usize, axis: usize) -> f64 {
         match self.nb[c][2 * axis + 1] {
@@ -241,10 +253,7 @@ impl Flow {
     pub fn flow_rate(&self, k: usize) -> f64 {
         let a = self.grid.dx_m * self.grid.dx_m;
         let range = k * self.grid.per_layer..(k + 1) * self.grid.per_layer;
-        range
-            .map(|c| self.face(&self.eps, c, 2) * self.w[c])
-            .sum::<f64>()
-            * a
+        range.map(|c| self.face_flux(c, 2)).sum::<f64>() * a
     }
 
     /// One time step: predictor, then projection. Returns the pressure-solve statistics.
@@ -291,19 +300,19 @@ impl Flow {
             // drop.
             let (e, k) = (self.face(&self.eps, c, 2), self.face(&self.ksl, c, 2));
             let above = (nbc[5] != NONE).then_some(nbc[5] as usize);
-            let fz = |x: usize| self.face(&self.eps, x, 2) * self.w[x];
             let f_below = if nbc[4] == NONE {
                 self.w_inlet
             } else {
-                fz(nbc[4] as usize)
+                self.face_flux(nbc[4] as usize, 2)
             };
             let mean = |here: f64, up: Option<f64>| up.map_or(here, |u| 0.5 * (here + u));
-            let flux_bottom = 0.5 * (f_below + fz(c));
-            let flux_top = mean(fz(c), above.map(fz));
+            let f_here = self.face_flux(c, 2);
+            let flux_bottom = 0.5 * (f_below + f_here);
+            let flux_top = mean(f_here, above.map(|a| self.face_flux(a, 2)));
             let mut inflow =
                 flux_bottom.max(0.0) * (wc - w_below) + flux_top.min(0.0) * (w_above - wc);
-            for (axis, vel) in [(0usize, &self.u), (1, &self.v)] {
-                let f = |x: usize| self.face(&self.eps, x, axis) * vel[x];
+            for axis in 0..2 {
+                let f = |x: usize| self.face_flux(x, axis);
                 let side = |x: u32| (x != NONE).then_some(x as usize);
                 // + side: the +faces of c and of the cell above.
                 let plus = mean(f(c), above.map(f));
@@ -386,24 +395,15 @@ impl Flow {
     /// ∇·(ε u) of cell c (1/s).
     pub fn divergence(&self, c: usize) -> f64 {
         let nbc = self.nb[c];
-        let flux =
-            |axis: usize, cell: usize, vel: &[f64]| self.face(&self.eps, cell, axis) * vel[cell];
-        let u_w = if nbc[0] == NONE {
-            0.0
-        } else {
-            flux(0, nbc[0] as usize, &self.u)
+        // Flux in through the − face: the − neighbour's + face (0 at the wall, U at the inlet).
+        let inflow = |axis: usize| match nbc[2 * axis] {
+            NONE if axis == 2 => self.w_inlet,
+            NONE => 0.0,
+            x => self.face_flux(x as usize, axis),
         };
-        let v_s = if nbc[2] == NONE {
-            0.0
-        } else {
-            flux(1, nbc[2] as usize, &self.v)
-        };
-        let w_b = if nbc[4] == NONE {
-            self.w_inlet
-        } else {
-            flux(2, nbc[4] as usize, &self.w)
-        };
-        (flux(0, c, &self.u) - u_w + flux(1, c, &self.v) - v_s + flux(2, c, &self.w) - w_b)
+        // Summed in this order (x, y, z) so results stay bit-for-bit those of earlier runs.
+        (self.face_flux(c, 0) - inflow(0) + self.face_flux(c, 1) - inflow(1) + self.face_flux(c, 2)
+            - inflow(2))
             / self.grid.dx_m
     }
 
