@@ -74,7 +74,7 @@ pub fn open(input: &Path, how: &InputArgs) -> Result<Footage, CliError> {
         let spheres = crate::render::spheres_csv(input)?;
         let cam = crate::render::camera(camera.unwrap_or("high-speed"))?;
         let look = match look {
-            LookArg::Rendered => RunLook::Rendered(RenderSettings::for_camera(&cam)),
+            LookArg::Rendered => RunLook::Rendered(Box::new(RenderSettings::for_camera(&cam))),
             LookArg::Projection => RunLook::Projected,
         };
         return Footage::run(&spheres, cam, look).map_err(cli_error);

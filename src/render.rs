@@ -8,7 +8,7 @@ use fluidbed_tracking::movie_writer::{MovieFormat, FRAMES_DIR, MOVIE_FILE};
 use fluidbed_tracking::render::movie::{
     render_movie, MovieRequest, MovieRunError, CAMERA_FILE, TRUTH_FILE,
 };
-use fluidbed_tracking::render::RenderSettings;
+use fluidbed_tracking::render::{RenderSettings, ShadowParams};
 use std::path::{Path, PathBuf};
 
 /// Output container.
@@ -76,6 +76,12 @@ pub struct RenderArgs {
     /// Seed of the sensor noise (the same seed gives the same frames).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Beads shadow each other from the lamps: a bead seen through a gap of the wall layer is
+    /// lit only through the gaps and looks dim, as under the paper's LED lamps beside the
+    /// camera (key lamp: a cone of 0.35 rad half-angle round the key light; ambient: the
+    /// camera-side hemisphere; 12 rays each per bead) [default: every bead fully lit].
+    #[arg(long)]
+    pub shadows: bool,
     /// Replace the results in a non-empty MOVIE directory (other files there are kept).
     #[arg(long)]
     pub force: bool,
@@ -163,6 +169,9 @@ pub fn run(args: &RenderArgs) -> CliResult {
     };
     let mut settings = RenderSettings::for_camera(&cam);
     settings.sensor.seed = args.seed;
+    if args.shadows {
+        settings.shadows = Some(ShadowParams::default());
+    }
 
     let parent = match args.out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),

@@ -50,12 +50,12 @@ fn run_dir() -> &'static Path {
     .1
 }
 
-/// Renders the run (PNG frames, lossless) with `polarity`, tracks it; returns the movie
-/// directory and the tracks.csv path.
-fn render_and_track(polarity: &str) -> (tempfile::TempDir, PathBuf) {
+/// Renders the run (PNG frames, lossless) with `polarity` and the further render options
+/// `extra`, tracks it; returns the movie directory and the tracks.csv path.
+fn render_and_track(polarity: &str, extra: &[&str]) -> (tempfile::TempDir, PathBuf) {
     let tmp = tempfile::tempdir().expect("temp dir");
     let movie = tmp.path().join("movie");
-    let o = fluidbed(&[
+    let mut args = vec![
         "render",
         run_dir().to_str().expect("path"),
         "--out",
@@ -65,7 +65,9 @@ fn render_and_track(polarity: &str) -> (tempfile::TempDir, PathBuf) {
         "--polarity",
         polarity,
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = fluidbed(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let tracks = tmp.path().join("tracks.csv");
     let o = fluidbed(&[
@@ -150,7 +152,7 @@ fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
 /// (beads 50–60 % visible behind nearer ones are the ones missed); the recall bounds below
 /// are those figures rounded down — the issue's 0.99 is not met yet.
 fn check(polarity: &str, min_recall: f64) {
-    let (dir, tracks) = render_and_track(polarity);
+    let (dir, tracks) = render_and_track(polarity, &[]);
     let s = score_of(dir.path(), &tracks);
     println!("rendered run, high-speed, {polarity}: {s}");
     assert!(s.truth > 5000, "too few truth beads: {}", s.truth);
@@ -173,10 +175,18 @@ fn rendered_run_dark_is_tracked() {
 /// reach), from 0.4 s, once the bed has landed (before, the beads the camera sees — every
 /// bead at least half visible, the wall layer and the ones seen between them — fall
 /// differently from the wall layer alone, by up to 15 dB a frame, which no tracker can
-/// change). Target 1 dB; on this moving bed (direct θ ≈ −34 dB) the tracked θ is 1.1–1.3 dB
-/// high. Not mainly velocity noise (≈ 0.014 m/s RMS): a kernel twice as wide removes only
-/// 0.2 dB of it; the tracker also sees beads just inside the wall layer, which move
-/// differently from those touching the wall. Bound 2 dB: the issue's 1 dB is not met.
+/// change). Movies: dark (backlit), bright, and bright with the beads shadowing each other
+/// from the lamps (`--shadows`, the paper's LED lamps beside the camera).
+///
+/// Target 1 dB; on this moving bed (direct θ ≈ −34 dB) the tracked θ is 1.1–1.3 dB high,
+/// and the camera, not the tracker, makes it (`scripts/theta-selection.py`, README "θ from
+/// images"): the tracked beads that touch the wall give θ within 0.1 dB of the wall layer's
+/// (the tracker's smoothing lowers θ by 0.16 dB: their true velocities give more), but half
+/// of the beads the camera sees do not touch the wall (their surface 0.1–1.5 d from it, seen
+/// through the gaps of a loose wall layer, φ ≈ 0.3), and they move more (+1.7 dB). Shadows dim the ones deep inside but
+/// not the near-wall ones, so they change this bed by < 0.1 dB (on the paper's 150-duo bed,
+/// φ ≈ 0.4: +1.3 dB → +0.8 and +1.1 dB over two seeds). Bound 2 dB: the issue's 1 dB is
+/// not met.
 ///
 /// Also issue 7: the bed height from the beads seen (theta's bed.csv) against the
 /// simulation's bed.csv, mean over the same window: within one bead diameter.
@@ -186,8 +196,12 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
     let (direct, _) = theta_analysis(run_dir(), from_s);
     let run_h = mean_bed_height(&run_dir().join("bed.csv"), from_s);
     let mut differences = vec![];
-    for polarity in ["dark", "bright"] {
-        let (_dir, tracks) = render_and_track(polarity);
+    for (movie, polarity, extra) in [
+        ("dark", "dark", &[][..]),
+        ("bright", "bright", &[][..]),
+        ("bright with shadows", "bright", &["--shadows"][..]),
+    ] {
+        let (_dir, tracks) = render_and_track(polarity, extra);
         let (tracked, tracked_h) = theta_analysis(&tracks, from_s);
         let common: Vec<(f64, f64)> = tracked
             .iter()
@@ -195,7 +209,7 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
             .collect();
         assert!(
             common.len() > 20,
-            "{polarity}: only {} common frame-bins",
+            "{movie}: only {} common frame-bins",
             common.len()
         );
         let n = common.len() as f64;
@@ -204,22 +218,22 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
             common.iter().map(|c| c.1).sum::<f64>() / n,
         );
         println!(
-            "{polarity}: mean 10 log θ over {} common frame-bins: tracked {mean_t:.2} dB, direct {mean_d:.2} dB, difference {:+.2} dB; bed height from the beads seen {:.1} mm, simulation {:.1} mm",
+            "{movie}: mean 10 log θ over {} common frame-bins: tracked {mean_t:.2} dB, direct {mean_d:.2} dB, difference {:+.2} dB; bed height from the beads seen {:.1} mm, simulation {:.1} mm",
             common.len(),
             mean_t - mean_d,
             tracked_h * 1e3,
             run_h * 1e3
         );
-        differences.push((polarity, mean_t - mean_d, tracked_h));
+        differences.push((movie, mean_t - mean_d, tracked_h));
     }
-    for (polarity, diff_db, h) in differences {
+    for (movie, diff_db, h) in differences {
         assert!(
             diff_db.abs() <= 2.0,
-            "{polarity}: tracked − direct = {diff_db} dB"
+            "{movie}: tracked − direct = {diff_db} dB"
         );
         assert!(
             (h - run_h).abs() <= 4.8e-3,
-            "{polarity}: bed height from images {h} m, simulation {run_h} m"
+            "{movie}: bed height from images {h} m, simulation {run_h} m"
         );
     }
 }

@@ -19,7 +19,7 @@ pub type FrameFn<'a> = dyn FnMut(usize, f64, &Array2<u8>) -> Result<(), MovieRun
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunLook {
     /// The renderer, with these settings (the experiment's look).
-    Rendered(RenderSettings),
+    Rendered(Box<RenderSettings>),
     /// A plain orthographic side projection: bright discs on a dark tube, nearer beads
     /// brighter and drawn over farther ones.
     Projected,
@@ -184,7 +184,7 @@ impl Footage {
         let mut cursor = SnapshotCursor::new(SpheresReader::open(spheres_csv).map_err(err)?);
         let mut renderer = match look {
             RunLook::Rendered(s) => Some(
-                Renderer::new(&self.camera, s.clone())
+                Renderer::new(&self.camera, (**s).clone())
                     .map_err(|e| input(format!("camera: {e}")))?,
             ),
             RunLook::Projected => None,

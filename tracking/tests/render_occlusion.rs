@@ -1,7 +1,9 @@
 //! Depth order and visible fractions: nearer beads hide farther ones.
 
 use fluidbed_tracking::camera::{Camera, Projection, Refraction};
-use fluidbed_tracking::render::{RenderSettings, Renderer, Sensor, Sphere, SphereView};
+use fluidbed_tracking::render::{
+    RenderSettings, Renderer, Sensor, ShadowParams, Sphere, SphereView,
+};
 
 const R: f64 = 2.4e-3;
 
@@ -157,4 +159,57 @@ fn perspective_area_is_the_exact_ellipse() {
         );
         assert!(v[0].visible_fraction > 0.99, "{:?}", v[0]);
     }
+}
+
+/// Mean grey level of the picture's pixels within `r_px` of (u, v).
+fn disc_mean(img: &ndarray::Array2<u8>, (u, v): (f64, f64), r_px: f64) -> f64 {
+    let (mut sum, mut n) = (0.0, 0.0);
+    for ((row, col), &p) in img.indexed_iter() {
+        if (col as f64 - u).hypot(row as f64 - v) < r_px {
+            sum += f64::from(p);
+            n += 1.0;
+        }
+    }
+    sum / n
+}
+
+#[test]
+fn with_shadows_a_bead_seen_between_wall_beads_is_dimmer() {
+    // A bead on the axis seen through the gap of four wall beads in front of it (centres 1.1 R
+    // off its line of sight): with `shadows` the lamp beside the camera reaches it only through
+    // the gap; what is seen of it (the gap's middle) is then at least 30 % darker, while a
+    // wall bead's middle keeps its brightness within 2 %.
+    let cam = Camera::high_speed();
+    let z = 0.1;
+    let mut beads = vec![sphere(0, [0.0, 0.0, z])];
+    for (i, (dx, dz)) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        beads.push(sphere(
+            1 + i as u64,
+            [1.1 * R * dx, -0.0075, z + 1.1 * R * dz],
+        ));
+    }
+    let mean_at = |shadows: bool, c: [f64; 3]| {
+        let settings = RenderSettings {
+            sensor: Sensor::noiseless(),
+            shadows: shadows.then(ShadowParams::default),
+            ..RenderSettings::for_camera(&cam)
+        };
+        let mut r = Renderer::new(&cam, settings).unwrap();
+        let mut img = r.blank_frame();
+        let mut v = Vec::new();
+        r.render(&beads, 0, &mut img, &mut v);
+        disc_mean(&img, cam.project(c).unwrap(), 2.0)
+    };
+    let gap = [0.0, 0.0, z];
+    let (open, shaded) = (mean_at(false, gap), mean_at(true, gap));
+    assert!(shaded < 0.7 * open, "gap: {shaded} vs {open} unshadowed");
+    let wall = [1.1 * R, -0.0075, z + 1.1 * R];
+    let (open, shaded) = (mean_at(false, wall), mean_at(true, wall));
+    assert!(
+        (shaded / open - 1.0).abs() < 0.02,
+        "wall bead: {shaded} vs {open} unshadowed"
+    );
 }

@@ -3,6 +3,7 @@
 //! already hold.
 
 use super::shading::Lighting;
+use super::shadow::BeadLight;
 
 /// Columns per SIMD lane group of the row kernels (row buffers come in whole groups).
 pub(crate) const LANES: usize = 8;
@@ -41,11 +42,13 @@ pub(crate) struct BeadLook {
 }
 
 impl BeadLook {
-    pub fn new(l: &Lighting, albedo: f64) -> Self {
+    /// The look of a bead of reflectivity `albedo` that receives the shares `light` of the
+    /// ambient and key light (the back light's rim is not shadowed).
+    pub fn new(l: &Lighting, albedo: f64, light: BeadLight) -> Self {
         BeadLook {
-            ambient: (albedo * l.ambient) as f32,
-            diffuse: (albedo * l.diffuse) as f32,
-            specular: (albedo * l.specular) as f32,
+            ambient: (albedo * light.ambient * l.ambient) as f32,
+            diffuse: (albedo * light.key * l.diffuse) as f32,
+            specular: (albedo * light.key * l.specular) as f32,
             rim: l.rim as f32,
         }
     }
@@ -212,7 +215,7 @@ mod tests {
     fn highlight_and_rim() {
         // Exact to f32 rounding (1e-3 DN).
         let l = Lighting::front_lit();
-        let look = BeadLook::new(&l, 1.0);
+        let look = BeadLook::new(&l, 1.0, BeadLight::OPEN);
         // Facing the half-vector: full highlight; at the rim: the rim light only.
         let peak = look.shade::<5>(1.0, 1.0, 1.0);
         assert!((f64::from(peak) - (l.ambient + l.diffuse + l.specular)).abs() < 1e-3);
@@ -233,7 +236,7 @@ mod tests {
         let h = [key[0], key[1] - 1.0, key[2]];
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
         let half = [h[0] / hn, h[1] / hn, h[2] / hn];
-        let look = BeadLook::new(&l, 1.0);
+        let look = BeadLook::new(&l, 1.0, BeadLight::OPEN);
         let r = 5.0f32;
         // Pixel columns along world x, rows along world z: [·ĉ, ·r̂, ·ŷ] = [x, z, y].
         let flat = FlatBead {

@@ -27,6 +27,7 @@ pub mod movie;
 mod optics;
 pub mod scene;
 pub mod shading;
+pub mod shadow;
 
 use crate::camera::{Camera, Polarity, Projection};
 use kernel::{
@@ -38,6 +39,8 @@ use optics::{Optics, PixelRays};
 use rayon::prelude::*;
 use shading::{gaussian32, hash32, SceneMaps};
 pub use shading::{Lighting, SceneStyle, Sensor};
+pub use shadow::ShadowParams;
+use shadow::{BeadLight, LampSamples};
 
 /// One sphere to draw (world frame, SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,6 +87,8 @@ pub struct RenderSettings {
     pub blur_step_px: f64,
     /// Most blur samples per bead.
     pub max_blur_samples: u32,
+    /// Beads shadow each other from the lamps (`None`, the default: every bead fully lit).
+    pub shadows: Option<ShadowParams>,
 }
 
 impl RenderSettings {
@@ -97,6 +102,7 @@ impl RenderSettings {
             motion_blur: true,
             blur_step_px: 1.0,
             max_blur_samples: 32,
+            shadows: None,
         }
     }
 
@@ -122,6 +128,8 @@ struct Prepared {
     /// Blinn half-vector of the key light and the view.
     half: [f64; 3],
     albedo: f64,
+    /// Shares of the key and ambient light that reach the bead past the others.
+    light: BeadLight,
     col0: usize,
     col1: usize,
     row0: usize,
@@ -193,6 +201,10 @@ pub struct Renderer {
     maps: SceneMaps,
     key: [f64; 3],
     flat: FlatLight,
+    /// Sample directions toward the lamps, when beads shadow each other.
+    lamps: Option<LampSamples>,
+    /// Light reaching each input sphere this frame.
+    lights: Vec<BeadLight>,
     prepared: Vec<Prepared>,
     bands: Vec<Vec<u32>>,
     scratch: Vec<BandScratch>,
@@ -228,6 +240,8 @@ impl Renderer {
             optics: Optics::new(camera),
             maps: SceneMaps::new(camera, &settings.scene),
             flat: FlatLight::new(camera, key),
+            lamps: settings.shadows.map(|p| LampSamples::new(key, &p)),
+            lights: Vec::new(),
             key,
             camera: camera.clone(),
             settings,
@@ -330,6 +344,13 @@ impl Renderer {
             (false, Projection::Orthographic) => (1.0, 1.5),
         };
         let eye = cam.pinhole_m();
+        match &self.lamps {
+            Some(l) => l.light(spheres, 0.5e-3 * cam.tube_diameter_mm, &mut self.lights),
+            None => {
+                self.lights.clear();
+                self.lights.resize(spheres.len(), BeadLight::OPEN);
+            }
+        }
         self.prepared.clear();
         for (i, (s, view)) in spheres.iter().zip(views.iter_mut()).enumerate() {
             let c = s.center;
@@ -410,6 +431,7 @@ impl Renderer {
                 ramp: k / (2.0 * r),
                 half: [hv[0] / hn, hv[1] / hn, hv[2] / hn],
                 albedo: self.settings.lighting.albedo(s.id),
+                light: self.lights[i],
                 col0: clamp_px(u_lo.floor(), w),
                 col1: clamp_px(u_hi.ceil(), w),
                 row0: clamp_px(v_lo.floor(), h),
@@ -614,7 +636,7 @@ impl BandContext<'_> {
                 ramp: s.ramp as f32,
                 key,
                 half: s.half.map(|h| h as f32),
-                look: BeadLook::new(self.lighting, s.albedo),
+                look: BeadLook::new(self.lighting, s.albedo, s.light),
             };
             let inv_samples = 1.0 / s.samples as f32;
             for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
@@ -713,7 +735,7 @@ impl BandContext<'_> {
                 inv_2r: 0.5 / r,
                 key: self.flat.key,
                 half: self.flat.half,
-                look: BeadLook::new(self.lighting, s.albedo),
+                look: BeadLook::new(self.lighting, s.albedo, s.light),
             };
             // Coverage > 0 where ρ² < R² + R.
             let reach = (s.r_px * s.r_px + s.r_px).sqrt();
