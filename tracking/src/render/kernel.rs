@@ -11,8 +11,22 @@ pub(crate) const LANES: usize = 8;
 /// Highest highlight sharpness (exponent 2^8 = 256) the renderer distinguishes.
 pub(crate) const MAX_SHARPNESS: u32 = 8;
 
-/// Calls `$f::<SHARP>($args)` with the highlight sharpness `$s` (0–8) as a constant.
+/// Calls `$f::<SHARP>($args)` (or the method `$recv.$f::<SHARP>($args)`) with the highlight
+/// sharpness `$s` (0–8) as a constant.
 macro_rules! with_sharpness {
+    ($s:expr, $recv:ident . $f:ident($($args:expr),* $(,)?)) => {
+        match $s {
+            0 => $recv.$f::<0>($($args),*),
+            1 => $recv.$f::<1>($($args),*),
+            2 => $recv.$f::<2>($($args),*),
+            3 => $recv.$f::<3>($($args),*),
+            4 => $recv.$f::<4>($($args),*),
+            5 => $recv.$f::<5>($($args),*),
+            6 => $recv.$f::<6>($($args),*),
+            7 => $recv.$f::<7>($($args),*),
+            _ => $recv.$f::<{ $crate::render::kernel::MAX_SHARPNESS }>($($args),*),
+        }
+    };
     ($s:expr, $f:ident($($args:expr),* $(,)?)) => {
         match $s {
             0 => $f::<0>($($args),*),

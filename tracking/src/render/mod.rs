@@ -317,11 +317,16 @@ impl Renderer {
                     l.resize(px.len(), 0.0);
                     t.clear();
                     t.resize(px.len(), 1.0);
-                    let row0 = b * BAND_ROWS;
+                    let band = Band {
+                        row0: b * BAND_ROWS,
+                        pixels: px,
+                        light: l,
+                        through: t,
+                    };
                     match optics {
-                        Optics::Orthographic => ctx.band_flat(row0, px, l, t, list, scratch),
-                        Optics::Pinhole(o) => ctx.band(o, row0, px, l, t, list, scratch),
-                        Optics::Table(o) => ctx.band(o, row0, px, l, t, list, scratch),
+                        Optics::Orthographic => ctx.band(&FlatPainter, band, list, scratch),
+                        Optics::Pinhole(o) => ctx.band(&RayPainter(o), band, list, scratch),
+                        Optics::Table(o) => ctx.band(&RayPainter(o), band, list, scratch),
                     }
                 })
             });
@@ -563,203 +568,217 @@ struct BandContext<'a> {
     width: usize,
 }
 
-impl BandContext<'_> {
-    /// Renders the band of rows starting at `row0` by casting each pixel's ray at the beads
-    /// whose image can reach it (perspective, refraction), row by row with vectorised
-    /// kernels.
+/// How one projection path draws a bead: its kernel constants, how far its image reaches,
+/// the row's rays, and one blur sample on a run of a row's columns.
+trait BeadPainter: Sync {
+    type Bead;
+    /// Rows of a bead hidden behind nearer ones may be skipped (its area is analytic).
+    fn skip_hidden(&self) -> bool;
+    fn bead(&self, ctx: &BandContext<'_>, s: &Prepared) -> Self::Bead;
+    /// Half extents (px) of the bead's image round one blur sample's centre.
+    fn reach(&self, s: &Prepared) -> (f64, f64);
+    /// Readies `lanes` columns of `row` from `c_lo`; true if a pixel there sees no bead.
+    fn start_row(&self, row: usize, c_lo: usize, lanes: usize, rays: &mut RayRow) -> bool;
+    /// Adds blur sample `k` of bead `s` to the row run from `c_lo`.
     #[allow(clippy::too_many_arguments)]
-    fn band<R: PixelRays>(
+    fn sample<const SHARP: u32>(
         &self,
-        rays: &R,
-        row0: usize,
-        pixels: &mut [u8],
-        light: &mut [f32],
-        through: &mut [f32],
+        bead: &Self::Bead,
+        s: &Prepared,
+        k: f64,
+        row: usize,
+        c_lo: usize,
+        rays: &RayRow,
+        a_acc: &mut [f32],
+        l_acc: &mut [f32],
+    );
+}
+
+/// Parallel rays: each bead is a disc in pixel space.
+struct FlatPainter;
+
+impl BeadPainter for FlatPainter {
+    type Bead = FlatBead;
+    fn skip_hidden(&self) -> bool {
+        true
+    }
+    fn bead(&self, ctx: &BandContext<'_>, s: &Prepared) -> FlatBead {
+        let r = s.r_px as f32;
+        FlatBead {
+            r2: r * r,
+            inv_r: 1.0 / r,
+            inv_2r: 0.5 / r,
+            key: ctx.flat.key,
+            half: ctx.flat.half,
+            look: BeadLook::new(ctx.lighting, s.albedo, s.light),
+        }
+    }
+    fn reach(&self, s: &Prepared) -> (f64, f64) {
+        // Coverage > 0 where ρ² < R² + R.
+        let reach = (s.r_px * s.r_px + s.r_px).sqrt();
+        (reach, reach)
+    }
+    fn start_row(&self, _: usize, _: usize, _: usize, _: &mut RayRow) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn sample<const SHARP: u32>(
+        &self,
+        bead: &FlatBead,
+        s: &Prepared,
+        k: f64,
+        row: usize,
+        c_lo: usize,
+        _: &RayRow,
+        a_acc: &mut [f32],
+        l_acc: &mut [f32],
+    ) {
+        let x0 = (c_lo as f64 - s.u_first - k * s.u_step) as f32;
+        let dy = (row as f64 - s.v_first - k * s.v_step) as f32;
+        flat_row::<SHARP>(bead, x0, dy, a_acc, l_acc);
+    }
+}
+
+/// One ray per pixel (perspective, refraction), cast at the beads whose image can reach it.
+struct RayPainter<'r, R: PixelRays>(&'r R);
+
+impl<R: PixelRays> BeadPainter for RayPainter<'_, R> {
+    type Bead = RayBead;
+    fn skip_hidden(&self) -> bool {
+        // The visible fraction needs the summed coverage where the area is not analytic.
+        self.0.analytic_area()
+    }
+    fn bead(&self, ctx: &BandContext<'_>, s: &Prepared) -> RayBead {
+        RayBead {
+            r2: s.r2 as f32,
+            inv_r: s.inv_r as f32,
+            ramp: s.ramp as f32,
+            key: ctx.key.map(|k| k as f32),
+            half: s.half.map(|h| h as f32),
+            look: BeadLook::new(ctx.lighting, s.albedo, s.light),
+        }
+    }
+    fn reach(&self, s: &Prepared) -> (f64, f64) {
+        (s.half_u, s.half_v)
+    }
+    fn start_row(&self, row: usize, c_lo: usize, lanes: usize, rays: &mut RayRow) -> bool {
+        self.0.fill_row(row, c_lo, lanes, rays)
+    }
+    #[inline(always)]
+    fn sample<const SHARP: u32>(
+        &self,
+        bead: &RayBead,
+        s: &Prepared,
+        k: f64,
+        _: usize,
+        _: usize,
+        rays: &RayRow,
+        a_acc: &mut [f32],
+        l_acc: &mut [f32],
+    ) {
+        let reference = self.0.reference();
+        let c = [0, 1, 2].map(|i| (s.first[i] + k * s.step[i] - reference[i]) as f32);
+        ray_row::<SHARP>(bead, c, rays, a_acc, l_acc);
+    }
+}
+
+/// The picture rows a worker renders, from `row0` on: 8-bit pixels, and the light gathered
+/// and transmittance left per pixel.
+struct Band<'a> {
+    row0: usize,
+    pixels: &'a mut [u8],
+    light: &'a mut [f32],
+    through: &'a mut [f32],
+}
+
+impl BandContext<'_> {
+    /// Renders a band of rows: each bead of `list`, front to back, row
+    /// by row over the columns its (blurred) image can cover, with the branch-free row
+    /// kernels of `painter`'s path, which the compiler vectorises (AVX2 where the CPU has it).
+    fn band<P: BeadPainter>(
+        &self,
+        painter: &P,
+        band: Band<'_>,
         list: &[u32],
         scratch: &mut BandScratch,
     ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { self.band_avx2(rays, row0, pixels, light, through, list, scratch) };
+            return unsafe { self.band_avx2(painter, band, list, scratch) };
         }
-        self.band_body(rays, row0, pixels, light, through, list, scratch)
+        self.band_body(painter, band, list, scratch)
     }
 
     /// [`BandContext::band`] compiled for AVX2 (the same IEEE arithmetic, wider lanes).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn band_avx2<R: PixelRays>(
+    unsafe fn band_avx2<P: BeadPainter>(
         &self,
-        rays: &R,
-        row0: usize,
-        pixels: &mut [u8],
-        light: &mut [f32],
-        through: &mut [f32],
+        painter: &P,
+        band: Band<'_>,
         list: &[u32],
         scratch: &mut BandScratch,
     ) {
-        self.band_body(rays, row0, pixels, light, through, list, scratch)
+        self.band_body(painter, band, list, scratch)
     }
 
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn band_body<R: PixelRays>(
+    fn band_body<P: BeadPainter>(
         &self,
-        rays: &R,
-        row0: usize,
-        pixels: &mut [u8],
-        light: &mut [f32],
-        through: &mut [f32],
+        painter: &P,
+        band: Band<'_>,
         list: &[u32],
         scratch: &mut BandScratch,
     ) {
+        let Band {
+            row0,
+            pixels,
+            light,
+            through,
+        } = band;
         let w = self.width;
         let rows = pixels.len() / w;
         let padded = w.div_ceil(LANES) * LANES;
-        scratch.coverage.clear();
-        scratch.alpha.resize(padded, 0.0);
-        scratch.lit.resize(padded, 0.0);
-        scratch.rays.resize(padded);
+        let BandScratch {
+            coverage,
+            alpha,
+            lit,
+            rays,
+        } = scratch;
+        coverage.clear();
+        alpha.resize(padded, 0.0);
+        lit.resize(padded, 0.0);
+        rays.resize(padded);
         let sharp = self.lighting.sharpness.min(MAX_SHARPNESS);
-        let reference = rays.reference();
-        // The visible fraction needs the summed coverage where the area is not analytic.
-        let skip_hidden = rays.analytic_area();
-        let key = self.key.map(|k| k as f32);
+        let skip_hidden = painter.skip_hidden();
         for &si in list {
             let s = &self.spheres[si as usize];
             let mut cov = Coverage::new(si);
-            let bead = RayBead {
-                r2: s.r2 as f32,
-                inv_r: s.inv_r as f32,
-                ramp: s.ramp as f32,
-                key,
-                half: s.half.map(|h| h as f32),
-                look: BeadLook::new(self.lighting, s.albedo, s.light),
-            };
+            let bead = painter.bead(self, s);
+            let (reach_u, reach_v) = painter.reach(s);
             let inv_samples = 1.0 / s.samples as f32;
             for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
-                let Some((c_lo, c_hi)) = s.span(row as f64, s.half_u, s.half_v) else {
-                    continue;
-                };
-                let n = c_hi - c_lo + 1;
-                let base = (row - row0) * w + c_lo;
-                if skip_hidden && through[base..base + n].iter().all(|&t| t <= HIDDEN_T) {
-                    continue;
-                }
-                let lanes = n.div_ceil(LANES) * LANES;
-                cov.missing |= rays.fill_row(row, c_lo, lanes, &mut scratch.rays);
-                let (a_acc, l_acc) = (&mut scratch.alpha[..lanes], &mut scratch.lit[..lanes]);
-                a_acc.fill(0.0);
-                l_acc.fill(0.0);
-                for k in 0..s.samples {
-                    let k = f64::from(k);
-                    let c = [0, 1, 2].map(|i| (s.first[i] + k * s.step[i] - reference[i]) as f32);
-                    with_sharpness!(sharp, ray_row(&bead, c, &scratch.rays, a_acc, l_acc));
-                }
-                let (total, visible) = composite_row(
-                    &mut a_acc[..n],
-                    &mut l_acc[..n],
-                    inv_samples,
-                    &mut light[base..base + n],
-                    &mut through[base..base + n],
-                );
-                cov.total += f64::from(total);
-                cov.visible += f64::from(visible);
-            }
-            scratch.coverage.push(cov);
-        }
-        self.develop(row0, pixels, light, through);
-    }
-
-    /// Renders the band of rows starting at `row0` for parallel rays: each bead is a disc in
-    /// pixel space, visited row by row over the columns its (blurred) disc can cover, with
-    /// branch-free row kernels the compiler vectorises.
-    fn band_flat(
-        &self,
-        row0: usize,
-        pixels: &mut [u8],
-        light: &mut [f32],
-        through: &mut [f32],
-        list: &[u32],
-        scratch: &mut BandScratch,
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { self.band_flat_avx2(row0, pixels, light, through, list, scratch) };
-        }
-        self.band_flat_body(row0, pixels, light, through, list, scratch)
-    }
-
-    /// [`BandContext::band_flat`] compiled for AVX2 (the same IEEE arithmetic, 8 lanes).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn band_flat_avx2(
-        &self,
-        row0: usize,
-        pixels: &mut [u8],
-        light: &mut [f32],
-        through: &mut [f32],
-        list: &[u32],
-        scratch: &mut BandScratch,
-    ) {
-        self.band_flat_body(row0, pixels, light, through, list, scratch)
-    }
-
-    #[inline(always)]
-    fn band_flat_body(
-        &self,
-        row0: usize,
-        pixels: &mut [u8],
-        light: &mut [f32],
-        through: &mut [f32],
-        list: &[u32],
-        scratch: &mut BandScratch,
-    ) {
-        let w = self.width;
-        let rows = pixels.len() / w;
-        scratch.coverage.clear();
-        let padded = w.div_ceil(LANES) * LANES;
-        scratch.alpha.resize(padded, 0.0);
-        scratch.lit.resize(padded, 0.0);
-        let sharp = self.lighting.sharpness.min(MAX_SHARPNESS);
-        for &si in list {
-            let s = &self.spheres[si as usize];
-            let mut cov = Coverage::new(si);
-            let r = s.r_px as f32;
-            let params = FlatBead {
-                r2: r * r,
-                inv_r: 1.0 / r,
-                inv_2r: 0.5 / r,
-                key: self.flat.key,
-                half: self.flat.half,
-                look: BeadLook::new(self.lighting, s.albedo, s.light),
-            };
-            // Coverage > 0 where ρ² < R² + R.
-            let reach = (s.r_px * s.r_px + s.r_px).sqrt();
-            let inv_samples = 1.0 / s.samples as f32;
-            for row in s.row0.max(row0)..=s.row1.min(row0 + rows - 1) {
-                let y = row as f64;
-                let Some((c_lo, c_hi)) = s.span(y, reach, reach) else {
+                let Some((c_lo, c_hi)) = s.span(row as f64, reach_u, reach_v) else {
                     continue;
                 };
                 let n = c_hi - c_lo + 1;
                 let base = (row - row0) * w + c_lo;
                 // Behind nearer beads already: nothing to add to the picture or the view.
-                if through[base..base + n].iter().all(|&t| t <= HIDDEN_T) {
+                if skip_hidden && through[base..base + n].iter().all(|&t| t <= HIDDEN_T) {
                     continue;
                 }
                 let lanes = n.div_ceil(LANES) * LANES;
-                let (a_acc, l_acc) = (&mut scratch.alpha[..lanes], &mut scratch.lit[..lanes]);
+                cov.missing |= painter.start_row(row, c_lo, lanes, rays);
+                let (a_acc, l_acc) = (&mut alpha[..lanes], &mut lit[..lanes]);
                 a_acc.fill(0.0);
                 l_acc.fill(0.0);
                 for k in 0..s.samples {
                     let k = f64::from(k);
-                    let x0 = (c_lo as f64 - s.u_first - k * s.u_step) as f32;
-                    let dy = (y - s.v_first - k * s.v_step) as f32;
-                    with_sharpness!(sharp, flat_row(&params, x0, dy, a_acc, l_acc));
+                    with_sharpness!(
+                        sharp,
+                        painter.sample(&bead, s, k, row, c_lo, rays, a_acc, l_acc)
+                    );
                 }
                 let (total, visible) = composite_row(
                     &mut a_acc[..n],
@@ -771,7 +790,7 @@ impl BandContext<'_> {
                 cov.total += f64::from(total);
                 cov.visible += f64::from(visible);
             }
-            scratch.coverage.push(cov);
+            coverage.push(cov);
         }
         self.develop(row0, pixels, light, through);
     }
