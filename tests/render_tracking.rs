@@ -148,7 +148,7 @@ fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
 }
 
 /// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99.
-/// Reached here (docs/tracking.md): all but recall, which is 0.973 bright and 0.975 dark
+/// Reached here (docs/tracking.md): all but recall, which is 0.983 bright and 0.976 dark
 /// (beads 50–60 % visible behind nearer ones are the ones missed); the recall bounds below
 /// are those figures rounded down — the issue's 0.99 is not met yet.
 fn check(polarity: &str, min_recall: f64) {
@@ -161,7 +161,7 @@ fn check(polarity: &str, min_recall: f64) {
 
 #[test]
 fn rendered_run_bright_is_tracked() {
-    check("bright", 0.96);
+    check("bright", 0.98);
 }
 
 #[test]

@@ -23,7 +23,7 @@
 //!    the well-seen beads of the calibration frames, fitted (centre, gain, offset) by robust
 //!    Gauss–Newton over the disc from the outline fit (or the vote where the outline fit
 //!    failed). Pixels covered by another bead are outliers; a candidate whose disc matches on
-//!    less than 50 % (70 % without an outline fit) is dropped, and of detections closer than 0.3 d the better match is kept.
+//!    less than 40 % (60 % without an outline fit) is dropped, and of detections closer than 0.3 d the better match is kept.
 //! 5. Quality: `mass` = background-subtracted brightness integrated over the disc (8-bit grey
 //!    levels × px), the fraction of the rim that was seen and of the disc that matched.
 
@@ -50,8 +50,10 @@ pub struct DetectParams {
     /// Minimum vote, as a fraction of a typical bead's vote (default 0.08).
     pub min_vote: f64,
     /// Least share of its disc in which a bead must match the movie's bead template (default
-    /// 0.5: beads half hidden match on about half; 0.2 more without an outline fit, since a
-    /// vote alone also lands in the gaps between beads).
+    /// 0.4: beads half hidden match on about half; 0.2 more without an outline fit, since a
+    /// vote alone also lands in the gaps between beads). On rendered movies of a simulated bed
+    /// 0.4 finds 91 % of the beads 50–60 % visible where 0.5 found 82 % (bright), with no
+    /// false detection more; 0.3 adds little and the first false ones.
     pub min_match: f64,
 }
 
@@ -65,7 +67,7 @@ impl DetectParams {
             rays: 32,
             min_rim_fraction: 0.25,
             min_vote: 0.08,
-            min_match: 0.5,
+            min_match: 0.4,
         }
     }
 
