@@ -24,8 +24,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Args)]
 pub struct ThetaArgs {
     /// tracks.csv (ARCHITECTURE.md §4), from `fluidbed track` or any trackpy-style table — or
-    /// a simulation RUN directory: then its wall-layer spheres facing the camera (touching the
-    /// wall within 0.1 d, world y < 0) are analysed directly, without camera or tracker.
+    /// a simulation RUN directory: then its wall-layer spheres facing the camera (surface
+    /// within `--wall-gap-d` of the wall, world y < 0) are analysed directly, without camera or
+    /// tracker.
     pub tracks: PathBuf,
     /// Analysis directory to write: theta.csv, theta.png, vrms.csv, jams.csv, bed.csv (bed
     /// height from the beads seen; packing fraction and Δp empty: images do not give them),
@@ -39,6 +40,12 @@ pub struct ThetaArgs {
     /// (|transverse| ≥ D/2 − band) [default: all tracked beads — the camera sees the wall layer].
     #[arg(long)]
     pub wall_band_mm: Option<f64>,
+    /// RUN input: a sphere is in the wall layer when its surface lies within this many sphere
+    /// diameters of the wall [default 0.1: in contact, the paper's "grains in contact with
+    /// the tube wall"; the gap distribution's contact peak ends there]. A camera also sees
+    /// beads further in; larger values show how much they change θ.
+    #[arg(long, default_value_t = 0.1)]
+    pub wall_gap_d: f64,
     /// Tube inner diameter D (mm), for the axes in D and the wall band.
     #[arg(long, default_value_t = 25.4)]
     pub tube_diameter_mm: f64,
@@ -64,14 +71,15 @@ pub struct ThetaArgs {
     pub force: bool,
 }
 
-/// Wall-layer samples of every output of a simulation run, and its sphere diameter (m).
-fn run_samples(run: &Path) -> Result<(Vec<Sample>, f64), CliError> {
+/// Wall-layer samples (surface within `wall_gap_d` diameters of the wall) of every output of
+/// a simulation run, and its sphere diameter (m).
+fn run_samples(run: &Path, wall_gap_d: f64) -> Result<(Vec<Sample>, f64), CliError> {
     let case =
         load_case(&run.join("case.toml"), &[]).map_err(|e| CliError::Input(e.to_string()))?;
     let mut reader = SpheresReader::open(&run.join("spheres.csv"))
         .map_err(|e| CliError::Input(e.to_string()))?;
     let r_pipe = 0.5 * case.pipe.diameter_m;
-    let gap = 0.1 * case.particles.sphere_diameter_m;
+    let gap = wall_gap_d * case.particles.sphere_diameter_m;
     let mut out = Vec::new();
     while let Some(snap) = reader
         .next_snapshot()
@@ -124,6 +132,12 @@ pub fn run(a: &ThetaArgs) -> CliResult {
             )));
         }
     }
+    if !(a.wall_gap_d.is_finite() && a.wall_gap_d >= 0.0) {
+        return Err(CliError::Input(format!(
+            "--wall-gap-d: expected a number ≥ 0 of sphere diameters, got {}",
+            a.wall_gap_d
+        )));
+    }
     if let Some(d) = a.sphere_diameter_mm {
         if !(d.is_finite() && d > 0.0) {
             return Err(CliError::Input(format!(
@@ -132,7 +146,7 @@ pub fn run(a: &ThetaArgs) -> CliResult {
         }
     }
     let (samples, run_d_m) = if a.tracks.is_dir() {
-        let (s, d) = run_samples(&a.tracks)?;
+        let (s, d) = run_samples(&a.tracks, a.wall_gap_d)?;
         (s, Some(d))
     } else {
         let half = 0.5 * a.tube_diameter_mm;

@@ -170,4 +170,42 @@ fn theta_straight_from_a_simulation_run() {
         let th: f64 = l.rsplit(',').next().unwrap().parse().unwrap();
         assert!(th.is_finite() && th >= 0.0);
     }
+    // A thicker wall layer (--wall-gap-d 1: surfaces within a diameter of the wall) holds
+    // more spheres: theta.csv's sample counts `n` sum to more; a negative gap is refused.
+    let samples = |gap: &str| {
+        let out = tmp.path().join(format!("an{gap}"));
+        let o = fluidbed()
+            .args([
+                "theta",
+                run.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--bin-mm", "20", "--wall-gap-d", gap])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(out.join("theta.csv")).unwrap();
+        let n_col = text
+            .lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == "n")
+            .unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(n_col).unwrap().parse::<usize>().unwrap())
+            .sum::<usize>()
+    };
+    let (touching, within_d) = (samples("0.1"), samples("1"));
+    assert!(within_d > touching, "{within_d} vs {touching} samples");
+    let o = fluidbed()
+        .args(["theta", run.to_str().unwrap(), "--out"])
+        .arg(tmp.path().join("bad"))
+        .arg("--wall-gap-d=-1")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--wall-gap-d"));
 }
