@@ -147,10 +147,9 @@ fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
     h.iter().sum::<f64>() / h.len() as f64
 }
 
-/// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99.
-/// Reached here (docs/tracking.md): all but recall, which is 0.983 bright and 0.976 dark
-/// (beads 50–60 % visible behind nearer ones are the ones missed); the recall bounds below
-/// are those figures rounded down — the issue's 0.99 is not met yet.
+/// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99,
+/// asserted as they are (docs/tracking.md): recall 0.990 bright and 0.993 dark since the
+/// second chance for half-hidden beads (0.973 and 0.975 before it).
 fn check(polarity: &str, min_recall: f64) {
     let (dir, tracks) = render_and_track(polarity, &[]);
     let s = score_of(dir.path(), &tracks);
@@ -161,12 +160,12 @@ fn check(polarity: &str, min_recall: f64) {
 
 #[test]
 fn rendered_run_bright_is_tracked() {
-    check("bright", 0.98);
+    check("bright", 0.99);
 }
 
 #[test]
 fn rendered_run_dark_is_tracked() {
-    check("dark", 0.97);
+    check("dark", 0.99);
 }
 
 /// Issue 7: θ from the tracks against θ from the run's wall layer (spheres touching the wall

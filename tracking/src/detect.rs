@@ -1196,6 +1196,7 @@ impl Workspace {
         let mut out: Vec<Detection> = found.into_iter().map(|d| d.0).collect();
         if let Some(t) = &model.template {
             out = self.behind_front_beads(img, model, params, t, out);
+            self.second_chance(img, model, params, t, &cands, &mut out);
         }
         out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
         out
@@ -1243,6 +1244,75 @@ impl Workspace {
         kept
     }
 }
+
+impl Workspace {
+    /// Vote peaks that left no detection near them (their fit slid onto the nearer bead that
+    /// half hides them, or failed on its pixels): each is fitted again from its peak with the
+    /// nearer beads' discs masked, as in [`Workspace::behind_front_beads`], and kept if it
+    /// matches on ≥ `min_match` and lands clear of every detection. Strongest votes first.
+    fn second_chance(
+        &mut self,
+        img: &Array2<f32>,
+        model: &BeadModel,
+        params: &DetectParams,
+        t: &BeadTemplate,
+        cands: &[(f64, f64, f32)],
+        kept: &mut Vec<Detection>,
+    ) {
+        let r = model.rim_radius;
+        let clear = params.min_separation * params.diameter_px;
+        let mut orphans: Vec<(f64, f64, f32)> = cands
+            .iter()
+            .copied()
+            .filter(|&(x, y, _)| {
+                kept.iter()
+                    .all(|k| (k.x - x).hypot(k.y - y) >= ORPHAN_CLEAR * params.diameter_px)
+            })
+            .collect();
+        orphans.sort_by(|a, b| b.2.total_cmp(&a.2));
+        let mut front: Vec<(f64, f64)> = Vec::new();
+        let con = std::mem::take(&mut self.con);
+        for (x, y, _) in orphans {
+            front.clear();
+            front.extend(
+                kept.iter()
+                    .filter(|k| (k.x - x).hypot(k.y - y) < 2.0 * r - 1.0)
+                    .map(|k| (k.x, k.y)),
+            );
+            if front.is_empty() {
+                continue;
+            }
+            let Some(m) = t.fit(
+                img,
+                (x, y),
+                model.noise,
+                0.25 * r,
+                (&front, r + 0.5),
+                &mut self.fit,
+            ) else {
+                continue;
+            };
+            if m.match_fraction < params.min_match
+                || kept.iter().any(|k| (k.x - m.x).hypot(k.y - m.y) < clear)
+            {
+                continue;
+            }
+            let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
+            kept.push(Detection {
+                x: m.x,
+                y: m.y,
+                mass,
+                radius: r,
+                rim_fraction: 0.0,
+                match_fraction: m.match_fraction,
+            });
+        }
+        self.con = con;
+    }
+}
+
+/// A vote peak this far (in diameters) from every detection gets a second chance.
+const ORPHAN_CLEAR: f64 = 0.35;
 
 /// Detects the beads of one frame with fresh buffers (see [`Workspace::detect`] to reuse them).
 pub fn detect(img: &Array2<f32>, model: &BeadModel, params: &DetectParams) -> Vec<Detection> {
