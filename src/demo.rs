@@ -1,6 +1,7 @@
 //! `fluidbed demo [--out DIR]`: the whole chain on the embedded default case (60 duos, 0.15 m
-//! pipe; `data/cases/default.toml`): simulate → render → track → θ from the tracks and θ
-//! straight from the simulation → compare. One pipeline of the other subcommands.
+//! pipe; `data/cases/default.toml`): simulate → render (beads shadowing each other, the
+//! paper's lamps) → track → θ from the tracks and θ straight from the simulation → compare.
+//! One pipeline of the other subcommands.
 
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
@@ -59,7 +60,14 @@ pub fn run(a: &DemoArgs) -> CliResult {
         ("simulate (CFD-DEM)", sim),
         (
             "render (high-speed camera)",
-            words(&["render", &p("run"), "--out", &p("movie"), "--force"]),
+            words(&[
+                "render",
+                &p("run"),
+                "--out",
+                &p("movie"),
+                "--shadows",
+                "--force",
+            ]),
         ),
         (
             "track",
@@ -70,6 +78,10 @@ pub fn run(a: &DemoArgs) -> CliResult {
                 &p("movie/camera.toml"),
                 "--out",
                 &p("tracks.csv"),
+                // The beads nothing hides, as the paper's "grains in contact with the tube
+                // wall": the camera also sees beads further in, through the wall layer's gaps.
+                "--min-visible",
+                "0.95",
             ]),
         ),
         (
@@ -179,7 +191,7 @@ pub fn run(a: &DemoArgs) -> CliResult {
             "movie/",
             "rendered high-speed movie: movie.avi, camera.toml, truth.csv",
         ),
-        ("tracks.csv", "tracked beads"),
+        ("tracks.csv", "tracked beads (those at least 95 % seen)"),
         ("analysis_tracked/theta.png", "10 log θ from the tracks"),
         (
             "analysis_direct/theta.png",

@@ -83,6 +83,12 @@ pub struct TrackArgs {
     /// bead diameter].
     #[arg(long, value_name = "PX")]
     pub max_disp_px: Option<f64>,
+    /// Leave out the rows of beads seen on less than this share of their disc (0–1; the
+    /// detector's template match): 0.95 keeps the beads nothing hides, as the grains in
+    /// contact with the tube wall are. Tracks are still linked, and velocities taken, with
+    /// every detection [default: 0, all rows].
+    #[arg(long, value_name = "F", default_value_t = 0.0)]
+    pub min_visible: f64,
     /// Write a preview of this frame (detections and track tails) to --preview-out.
     #[arg(long, value_name = "FRAME", requires = "preview_out")]
     pub preview: Option<usize>,
@@ -227,6 +233,13 @@ pub fn run(args: &TrackArgs) -> CliResult {
     };
     cfg.range = range;
     cfg.preview_frame = args.preview;
+    if !(0.0..=1.0).contains(&args.min_visible) {
+        return Err(input(format!(
+            "--min-visible must be a share between 0 and 1, got {}",
+            args.min_visible
+        )));
+    }
+    cfg.min_visible = args.min_visible;
     if let Some(m) = args.memory {
         cfg.link.memory = m;
     }

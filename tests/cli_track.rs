@@ -240,6 +240,20 @@ fn bad_input_exits_2_with_a_clear_message() {
         ],
         "--velocity-width",
     );
+    // A share of the disc above 1.
+    expect_input_error(
+        &[
+            "track",
+            &d("ok"),
+            "--out",
+            &out,
+            cam[0],
+            cam[1],
+            "--min-visible",
+            "1.5",
+        ],
+        "--min-visible",
+    );
     // Nothing was written by any of these.
     assert!(!Path::new(&out).exists());
 }

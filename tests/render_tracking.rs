@@ -69,18 +69,28 @@ fn render_and_track(polarity: &str, extra: &[&str]) -> (tempfile::TempDir, PathB
     args.extend_from_slice(extra);
     let o = fluidbed(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let tracks = tmp.path().join("tracks.csv");
-    let o = fluidbed(&[
+    let tracks = track_movie(tmp.path(), "tracks.csv", &[]);
+    (tmp, tracks)
+}
+
+/// Tracks DIR/movie into DIR/NAME with the further `track` options `extra`.
+fn track_movie(dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
+    let movie = dir.join("movie");
+    let (frames, camera) = (movie.join("frames"), movie.join("camera.toml"));
+    let tracks = dir.join(name);
+    let mut args = vec![
         "track",
-        movie.join("frames").to_str().expect("path"),
+        frames.to_str().expect("path"),
         "--camera",
-        movie.join("camera.toml").to_str().expect("path"),
+        camera.to_str().expect("path"),
         "--out",
         tracks.to_str().expect("path"),
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = fluidbed(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    (tmp, tracks)
+    tracks
 }
 
 fn score_of(dir: &Path, tracks: &Path) -> support::Score {
@@ -175,17 +185,18 @@ fn rendered_run_dark_is_tracked() {
 /// bead at least half visible, the wall layer and the ones seen between them — fall
 /// differently from the wall layer alone, by up to 15 dB a frame, which no tracker can
 /// change). Movies: dark (backlit), bright, and bright with the beads shadowing each other
-/// from the lamps (`--shadows`, the paper's LED lamps beside the camera).
+/// from the lamps (`--shadows`, the paper's LED lamps beside the camera); each tracked whole
+/// and with `--min-visible 0.95` (the beads nothing hides, as grains in contact with the
+/// wall are).
 ///
-/// Target 1 dB; on this moving bed (direct θ ≈ −34 dB) the tracked θ is 1.1–1.3 dB high,
-/// and the camera, not the tracker, makes it (`scripts/theta-selection.py`, README "θ from
-/// images"): the tracked beads that touch the wall give θ within 0.1 dB of the wall layer's
-/// (the tracker's smoothing lowers θ by 0.16 dB: their true velocities give more), but half
-/// of the beads the camera sees do not touch the wall (their surface 0.1–1.5 d from it, seen
-/// through the gaps of a loose wall layer, φ ≈ 0.3), and they move more (+1.7 dB). Shadows dim the ones deep inside but
-/// not the near-wall ones, so they change this bed by < 0.1 dB (on the paper's 150-duo bed,
-/// φ ≈ 0.4: +1.3 dB → +0.8 and +1.1 dB over two seeds). Bound 2 dB: the issue's 1 dB is
-/// not met.
+/// Target 1 dB. On this loose moving bed (φ ≈ 0.3, direct θ ≈ −34 dB) every tracked bead
+/// gives +1.4 to +1.8 dB, the fully seen ones +0.9 to +1.0 dB. The camera makes the gap, not
+/// the tracker (`scripts/theta-selection.py`, README "θ from images"). The tracked beads
+/// that touch the wall give θ within 0.1 dB of the wall layer's, but half of the beads the
+/// camera sees do not touch it: their surface is 0.1–1.5 d from the wall, they are seen
+/// through the gaps of the loose wall layer, and they move more. Bounds: 2 dB for every
+/// bead, 1.25 dB for the fully seen ones (the filter doing nothing would give ≥ 1.4). The
+/// issue's 1 dB is not met on every bed.
 ///
 /// Also issue 7: the bed height from the beads seen (theta's bed.csv) against the
 /// simulation's bed.csv, mean over the same window: within one bead diameter.
@@ -194,21 +205,15 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
     let from_s = 0.4;
     let (direct, _) = theta_analysis(run_dir(), from_s);
     let run_h = mean_bed_height(&run_dir().join("bed.csv"), from_s);
-    let mut differences = vec![];
-    for (movie, polarity, extra) in [
-        ("dark", "dark", &[][..]),
-        ("bright", "bright", &[][..]),
-        ("bright with shadows", "bright", &["--shadows"][..]),
-    ] {
-        let (_dir, tracks) = render_and_track(polarity, extra);
-        let (tracked, tracked_h) = theta_analysis(&tracks, from_s);
+    // Mean tracked − direct 10 log θ over the frame-bins both have.
+    let difference = |tracked: &BTreeMap<(i64, usize), f64>, what: &str| {
         let common: Vec<(f64, f64)> = tracked
             .iter()
             .filter_map(|(k, t)| direct.get(k).map(|d| (*t, *d)))
             .collect();
         assert!(
             common.len() > 20,
-            "{movie}: only {} common frame-bins",
+            "{what}: only {} common frame-bins",
             common.len()
         );
         let n = common.len() as f64;
@@ -217,22 +222,38 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
             common.iter().map(|c| c.1).sum::<f64>() / n,
         );
         println!(
-            "{movie}: mean 10 log θ over {} common frame-bins: tracked {mean_t:.2} dB, direct {mean_d:.2} dB, difference {:+.2} dB; bed height from the beads seen {:.1} mm, simulation {:.1} mm",
+            "{what}: mean 10 log θ over {} common frame-bins: tracked {mean_t:.2} dB, direct {mean_d:.2} dB, difference {:+.2} dB",
             common.len(),
             mean_t - mean_d,
+        );
+        mean_t - mean_d
+    };
+    for (movie, polarity, extra) in [
+        ("dark", "dark", &[][..]),
+        ("bright", "bright", &[][..]),
+        ("bright with shadows", "bright", &["--shadows"][..]),
+    ] {
+        let (dir, tracks) = render_and_track(polarity, extra);
+        let (tracked, tracked_h) = theta_analysis(&tracks, from_s);
+        let all = difference(&tracked, movie);
+        println!(
+            "{movie}: bed height from the beads seen {:.1} mm, simulation {:.1} mm",
             tracked_h * 1e3,
             run_h * 1e3
         );
-        differences.push((movie, mean_t - mean_d, tracked_h));
-    }
-    for (movie, diff_db, h) in differences {
+        let seen = track_movie(dir.path(), "seen.csv", &["--min-visible", "0.95"]);
+        let fully_seen = difference(
+            &theta_analysis(&seen, from_s).0,
+            &format!("{movie}, --min-visible 0.95"),
+        );
+        assert!(all.abs() <= 2.0, "{movie}: tracked − direct = {all} dB");
         assert!(
-            diff_db.abs() <= 2.0,
-            "{movie}: tracked − direct = {diff_db} dB"
+            fully_seen.abs() <= 1.25,
+            "{movie}, fully seen beads: tracked − direct = {fully_seen} dB"
         );
         assert!(
-            (h - run_h).abs() <= 4.8e-3,
-            "{movie}: bed height from images {h} m, simulation {run_h} m"
+            (tracked_h - run_h).abs() <= 4.8e-3,
+            "{movie}: bed height from images {tracked_h} m, simulation {run_h} m"
         );
     }
 }

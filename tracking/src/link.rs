@@ -35,6 +35,28 @@ impl LinkParams {
     }
 }
 
+/// One detection to link: centre (px), quality `mass`, and the share of its disc seen (0–1;
+/// the detector's template match fraction).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spot {
+    pub x: f64,
+    pub y: f64,
+    pub mass: f64,
+    pub visible: f64,
+}
+
+impl Spot {
+    /// A fully seen spot of unit mass at (x, y).
+    pub fn at(x: f64, y: f64) -> Self {
+        Spot {
+            x,
+            y,
+            mass: 1.0,
+            visible: 1.0,
+        }
+    }
+}
+
 /// One point of a track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPoint {
@@ -42,6 +64,20 @@ pub struct TrackPoint {
     pub x: f64,
     pub y: f64,
     pub mass: f64,
+    /// Share of the bead's disc seen (0–1).
+    pub visible: f64,
+}
+
+impl TrackPoint {
+    fn of(frame: usize, d: &Spot) -> Self {
+        TrackPoint {
+            frame,
+            x: d.x,
+            y: d.y,
+            mass: d.mass,
+            visible: d.visible,
+        }
+    }
 }
 
 /// A linked track: its points in frame order (frames may skip over occlusions).
@@ -93,9 +129,9 @@ impl Linker {
         }
     }
 
-    /// Links the detections `(x, y, mass)` of `frame` (frames must increase; skipped frame
-    /// numbers are gaps that do not count against `memory`).
-    pub fn push(&mut self, frame: usize, dets: &[(f64, f64, f64)]) {
+    /// Links the detections of `frame` (frames must increase; skipped frame numbers are gaps
+    /// that do not count against `memory`).
+    pub fn push(&mut self, frame: usize, dets: &[Spot]) {
         if self.last_frame.is_some_and(|f| frame <= f) {
             return;
         }
@@ -108,7 +144,7 @@ impl Linker {
         let mut edges: Vec<(usize, usize, f64)> = Vec::new();
         for (i, &(px, py)) in preds.iter().enumerate() {
             grid.for_near(px, py, |j| {
-                let (dx, dy) = (dets[j].0 - px, dets[j].1 - py);
+                let (dx, dy) = (dets[j].x - px, dets[j].y - py);
                 let d2 = dx * dx + dy * dy;
                 if d2 <= gate2 {
                     edges.push((i, j, d2));
@@ -125,12 +161,7 @@ impl Linker {
                 Some(j) => {
                     taken[j] = true;
                     a.missed = 0;
-                    a.track.points.push(TrackPoint {
-                        frame,
-                        x: dets[j].0,
-                        y: dets[j].1,
-                        mass: dets[j].2,
-                    });
+                    a.track.points.push(TrackPoint::of(frame, &dets[j]));
                     still.push(a);
                 }
                 None if a.missed < self.params.memory => {
@@ -144,12 +175,7 @@ impl Linker {
             if !taken[j] {
                 still.push(Active {
                     track: Track {
-                        points: vec![TrackPoint {
-                            frame,
-                            x: d.0,
-                            y: d.1,
-                            mass: d.2,
-                        }],
+                        points: vec![TrackPoint::of(frame, d)],
                     },
                     missed: 0,
                 });
@@ -194,23 +220,23 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(pts: &[(f64, f64, f64)], cell: f64) -> Self {
+    fn new(pts: &[Spot], cell: f64) -> Self {
         let cell = cell.max(1e-6);
         let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
         for p in pts {
-            x0 = x0.min(p.0);
-            y0 = y0.min(p.1);
-            x1 = x1.max(p.0);
-            y1 = y1.max(p.1);
+            x0 = x0.min(p.x);
+            y0 = y0.min(p.y);
+            x1 = x1.max(p.x);
+            y1 = y1.max(p.y);
         }
         if pts.is_empty() {
             (x0, y0, x1, y1) = (0.0, 0.0, 0.0, 0.0);
         }
         let nx = ((x1 - x0) / cell) as usize + 1;
         let ny = ((y1 - y0) / cell) as usize + 1;
-        let key = |p: &(f64, f64, f64)| {
-            let cx = (((p.0 - x0) / cell) as usize).min(nx - 1);
-            let cy = (((p.1 - y0) / cell) as usize).min(ny - 1);
+        let key = |p: &Spot| {
+            let cx = (((p.x - x0) / cell) as usize).min(nx - 1);
+            let cy = (((p.y - y0) / cell) as usize).min(ny - 1);
             cy * nx + cx
         };
         let mut count = vec![0usize; nx * ny + 1];
@@ -468,7 +494,10 @@ mod tests {
             let t = f as f64;
             l.push(
                 f,
-                &[(10.0 + 4.0 * t, 50.0, 1.0), (60.0 - 4.0 * t, 56.0, 1.0)],
+                &[
+                    Spot::at(10.0 + 4.0 * t, 50.0),
+                    Spot::at(60.0 - 4.0 * t, 56.0),
+                ],
             );
         }
         let tracks = l.finish();
@@ -488,10 +517,10 @@ mod tests {
             min_length: 1,
         });
         for f in 0..10 {
-            let dets: Vec<(f64, f64, f64)> = if f == 4 || f == 5 {
+            let dets: Vec<Spot> = if f == 4 || f == 5 {
                 vec![]
             } else {
-                vec![(2.0 * f as f64, 0.0, 1.0)]
+                vec![Spot::at(2.0 * f as f64, 0.0)]
             };
             l.push(f, &dets);
         }
@@ -510,14 +539,8 @@ mod tests {
         });
         for f in 0..6 {
             let t = f as f64;
-            let dets: Vec<(f64, f64, f64)> = (0..240)
-                .map(|k| {
-                    (
-                        (k % 40) as f64 * 10.0 + 3.0 * t,
-                        (k / 40) as f64 * 10.0 + t,
-                        1.0,
-                    )
-                })
+            let dets: Vec<Spot> = (0..240)
+                .map(|k| Spot::at((k % 40) as f64 * 10.0 + 3.0 * t, (k / 40) as f64 * 10.0 + t))
                 .collect();
             l.push(f, &dets);
         }

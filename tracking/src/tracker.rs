@@ -4,7 +4,7 @@
 use crate::camera::{Camera, Polarity};
 use crate::detect::{BeadModel, DetectParams, Detection, Workspace};
 use crate::frames::{Frame, FrameDecoder, FrameError, FrameRange};
-use crate::link::{LinkParams, Linker, Track};
+use crate::link::{LinkParams, Linker, Spot, Track};
 use crate::tracks::{rows, TrackRow};
 use crate::velocity::VelocityParams;
 use ndarray::Array2;
@@ -27,6 +27,9 @@ pub struct TrackerConfig {
     pub calibration_frames: usize,
     /// Frame whose image and detections are kept for a preview.
     pub preview_frame: Option<usize>,
+    /// Rows of beads seen on less than this share of their disc are left out of the output
+    /// (0–1; default 0: every detection). Tracks are linked and velocities taken with them.
+    pub min_visible: f64,
 }
 
 impl TrackerConfig {
@@ -42,6 +45,7 @@ impl TrackerConfig {
             range: FrameRange::all(),
             calibration_frames: 8,
             preview_frame: None,
+            min_visible: 0.0,
         }
     }
 }
@@ -185,7 +189,15 @@ fn run_frames<B: Borrow<Array2<f32>> + Send + Sync>(
         let found = detect_frames(&images, m, &cfg.detect);
         for ((index, image), dets) in batch.iter().zip(found) {
             detections += dets.len();
-            let pts: Vec<(f64, f64, f64)> = dets.iter().map(|d| (d.x, d.y, d.mass)).collect();
+            let pts: Vec<Spot> = dets
+                .iter()
+                .map(|d| Spot {
+                    x: d.x,
+                    y: d.y,
+                    mass: d.mass,
+                    visible: d.match_fraction,
+                })
+                .collect();
             linker.push(*index, &pts);
             if cfg.preview_frame == Some(*index) {
                 preview = Some(PreviewFrame {
@@ -200,7 +212,7 @@ fn run_frames<B: Borrow<Array2<f32>> + Send + Sync>(
     }
     let model = model?;
     let tracks = linker.finish();
-    let rows = rows(&tracks, &cfg.camera, &cfg.velocity);
+    let rows = rows(&tracks, &cfg.camera, &cfg.velocity, cfg.min_visible);
     Some(Ok(TrackerOutput {
         rows,
         tracks,

@@ -39,9 +39,15 @@ fn round(v: f64, decimals: i32) -> f64 {
     (v * s).round() / s
 }
 
-/// Rows for `tracks` (ids in the given order), velocities by the Gaussian-derivative kernel,
-/// sorted by frame, particle.
-pub fn rows(tracks: &[Track], camera: &Camera, vel: &VelocityParams) -> Vec<TrackRow> {
+/// Rows for `tracks` (ids in the given order), velocities by the Gaussian-derivative kernel
+/// over each whole track, sorted by frame, particle; points seen on less than `min_visible`
+/// of their disc are left out (0: all).
+pub fn rows(
+    tracks: &[Track],
+    camera: &Camera,
+    vel: &VelocityParams,
+    min_visible: f64,
+) -> Vec<TrackRow> {
     let mut out = Vec::with_capacity(tracks.iter().map(|t| t.points.len()).sum());
     for (id, t) in tracks.iter().enumerate() {
         let frames: Vec<usize> = t.points.iter().map(|p| p.frame).collect();
@@ -50,6 +56,9 @@ pub fn rows(tracks: &[Track], camera: &Camera, vel: &VelocityParams) -> Vec<Trac
         let vx = derivative(&frames, &xs, vel);
         let vy = derivative(&frames, &ys, vel);
         for (k, p) in t.points.iter().enumerate() {
+            if p.visible < min_visible {
+                continue;
+            }
             let (a, tr) = camera.image_to_tube(p.x, p.y);
             let (u, v) = camera.velocity_to_tube(vx[k], vy[k]);
             out.push(TrackRow {
@@ -192,10 +201,16 @@ mod tests {
                     x: 100.0 + 2.0 * f as f64,
                     y: 50.0,
                     mass: 1000.0,
+                    visible: if f == 2 { 0.5 } else { 1.0 },
                 })
                 .collect(),
         };
-        let rows = rows(&[track], &cam, &VelocityParams::default());
+        let rows = rows(
+            std::slice::from_ref(&track),
+            &cam,
+            &VelocityParams::default(),
+            0.0,
+        );
         // 2 px/frame along +x (inlet left) = 2 / px_per_mm mm × 200 Hz.
         let u = 2.0 / cam.px_per_mm * 1e-3 * cam.fps;
         assert!(rows
@@ -209,6 +224,13 @@ mod tests {
             text.starts_with("frame,time_s,particle,x,y,axial_mm,transverse_mm,u_m_s,v_m_s,mass\n")
         );
         assert_eq!(read_csv(&p).unwrap(), rows);
+        // With min_visible the half-hidden point is left out and the others keep the
+        // velocity of the whole track.
+        let seen = super::rows(&[track], &cam, &VelocityParams::default(), 0.9);
+        assert_eq!(seen.len(), 4);
+        assert!(seen
+            .iter()
+            .all(|r| r.frame != 2 && (r.u_m_s - u).abs() < 1e-6));
     }
 
     #[test]
