@@ -223,13 +223,16 @@ impl BeadTemplate {
                     continue;
                 }
                 let wgt = f64::from(wgt);
+                // The normal matrix is symmetric: its upper triangle, mirrored below.
                 for p in 0..4 {
                     g[p] += wgt * f64::from(j[p]) * f64::from(*res);
-                    for q in 0..4 {
+                    for q in p..4 {
                         m[p][q] += wgt * f64::from(j[p]) * f64::from(j[q]);
                     }
                 }
             }
+            (m[1][0], m[2][0], m[3][0]) = (m[0][1], m[0][2], m[0][3]);
+            (m[2][1], m[3][1], m[3][2]) = (m[1][2], m[1][3], m[2][3]);
             if it == ITERATIONS {
                 break;
             }
