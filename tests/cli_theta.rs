@@ -1,10 +1,23 @@
 //! `fluidbed theta`: θ of a prescribed fluctuation field, and bad tables → exit 2.
 
 use std::fmt::Write;
-use std::process::Command;
+use std::path::Path;
+use std::process::{Command, Output};
 
 fn fluidbed() -> Command {
     Command::new(env!("CARGO_BIN_EXE_fluidbed"))
+}
+
+/// `fluidbed theta INPUT --out OUT EXTRA…`.
+fn theta(input: &Path, out: &Path, extra: &[&str]) -> Output {
+    fluidbed()
+        .arg("theta")
+        .arg(input)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -35,15 +48,7 @@ fn theta_of_a_prescribed_field_and_its_files() {
     let tracks = tmp.path().join("tracks.csv");
     std::fs::write(&tracks, csv).unwrap();
     let out = tmp.path().join("an");
-    let st = fluidbed()
-        .args([
-            "theta",
-            tracks.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let st = theta(&tracks, &out, &[]);
     assert!(
         st.status.success(),
         "{}",
@@ -75,17 +80,7 @@ fn theta_of_a_prescribed_field_and_its_files() {
     }
     assert_eq!(rows, 40 * 3);
     // Wall band: beads at |transverse| = 11 mm are within 2 mm of the 12.7 mm wall.
-    let st = fluidbed()
-        .args([
-            "theta",
-            tracks.to_str().unwrap(),
-            "--out",
-            tmp.path().join("band").to_str().unwrap(),
-            "--wall-band-mm",
-            "1",
-        ])
-        .output()
-        .unwrap();
+    let st = theta(&tracks, &tmp.path().join("band"), &["--wall-band-mm", "1"]);
     assert_eq!(st.status.code(), Some(2), "band of 1 mm keeps nobody");
 }
 
@@ -110,15 +105,7 @@ fn bad_tracks_exit_2_naming_line_and_column() {
     for (i, (text, words)) in cases.iter().enumerate() {
         let p = tmp.path().join(format!("bad{i}.csv"));
         std::fs::write(&p, text).unwrap();
-        let out = fluidbed()
-            .args([
-                "theta",
-                p.to_str().unwrap(),
-                "--out",
-                tmp.path().join(format!("o{i}")).to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
+        let out = theta(&p, &tmp.path().join(format!("o{i}")), &[]);
         assert_eq!(out.status.code(), Some(2));
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
@@ -152,17 +139,7 @@ fn theta_straight_from_a_simulation_run() {
         .unwrap();
     assert!(st.success());
     let out = tmp.path().join("an");
-    let o = fluidbed()
-        .args([
-            "theta",
-            run.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--bin-mm",
-            "20",
-        ])
-        .output()
-        .unwrap();
+    let o = theta(&run, &out, &["--bin-mm", "20"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(out.join("theta.csv")).unwrap();
     assert!(text.lines().count() > 5, "{text}");
@@ -174,16 +151,7 @@ fn theta_straight_from_a_simulation_run() {
     // more spheres: theta.csv's sample counts `n` sum to more; a negative gap is refused.
     let samples = |gap: &str| {
         let out = tmp.path().join(format!("an{gap}"));
-        let o = fluidbed()
-            .args([
-                "theta",
-                run.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .args(["--bin-mm", "20", "--wall-gap-d", gap])
-            .output()
-            .unwrap();
+        let o = theta(&run, &out, &["--bin-mm", "20", "--wall-gap-d", gap]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let text = std::fs::read_to_string(out.join("theta.csv")).unwrap();
         let n_col = text
@@ -200,12 +168,7 @@ fn theta_straight_from_a_simulation_run() {
     };
     let (touching, within_d) = (samples("0.1"), samples("1"));
     assert!(within_d > touching, "{within_d} vs {touching} samples");
-    let o = fluidbed()
-        .args(["theta", run.to_str().unwrap(), "--out"])
-        .arg(tmp.path().join("bad"))
-        .arg("--wall-gap-d=-1")
-        .output()
-        .unwrap();
+    let o = theta(&run, &tmp.path().join("bad"), &["--wall-gap-d=-1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--wall-gap-d"));
 }

@@ -226,34 +226,22 @@ fn bad_input_exits_2_with_a_clear_message() {
         ],
         "px_per_mm",
     );
-    // A velocity kernel of no width.
-    expect_input_error(
-        &[
-            "track",
-            &d("ok"),
-            "--out",
-            &out,
-            cam[0],
-            cam[1],
-            "--velocity-width",
-            "0",
-        ],
-        "--velocity-width",
-    );
-    // A share of the disc above 1.
-    expect_input_error(
-        &[
-            "track",
-            &d("ok"),
-            "--out",
-            &out,
-            cam[0],
-            cam[1],
-            "--min-visible",
-            "1.5",
-        ],
-        "--min-visible",
-    );
+    // Options out of range: a velocity kernel of no width, a share of the disc above 1.
+    for (flag, value) in [("--velocity-width", "0"), ("--min-visible", "1.5")] {
+        expect_input_error(
+            &[
+                "track",
+                &d("ok"),
+                "--out",
+                &out,
+                cam[0],
+                cam[1],
+                flag,
+                value,
+            ],
+            flag,
+        );
+    }
     // Nothing was written by any of these.
     assert!(!Path::new(&out).exists());
 }
