@@ -28,7 +28,7 @@
 //!    levels × px), the fraction of the rim that was seen and of the disc that matched.
 
 use crate::camera::Polarity;
-use crate::template::{BeadTemplate, FitScratch};
+use crate::template::{BeadTemplate, FitScratch, TemplateFit};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -1214,28 +1214,15 @@ impl Workspace {
         t: &BeadTemplate,
         by_match: Vec<Detection>,
     ) -> Vec<Detection> {
-        let r = model.rim_radius;
         let mut kept: Vec<Detection> = Vec::with_capacity(by_match.len());
         let mut front: Vec<(f64, f64)> = Vec::new();
         for mut d in by_match {
-            front.clear();
-            front.extend(
-                kept.iter()
-                    .filter(|k| (k.x - d.x).hypot(k.y - d.y) < 2.0 * r - 1.0)
-                    .map(|k| (k.x, k.y)),
-            );
+            overlapping(&kept, (d.x, d.y), model.rim_radius, &mut front);
             if front.is_empty() {
                 kept.push(d);
                 continue;
             }
-            let m = t.fit(
-                img,
-                (d.x, d.y),
-                model.noise,
-                0.25 * r,
-                (&front, r + 0.5),
-                &mut self.fit,
-            );
+            let m = self.fit_behind(img, model, t, (d.x, d.y), &front);
             if let Some(m) = m.filter(|m| m.match_fraction >= params.min_match - BEHIND_SLACK) {
                 (d.x, d.y, d.match_fraction) = (m.x, m.y, m.match_fraction);
                 kept.push(d);
@@ -1243,9 +1230,28 @@ impl Workspace {
         }
         kept
     }
-}
 
-impl Workspace {
+    /// Template fit from `at` on what a bead shows outside the nearer discs centred at
+    /// `front` (their anti-aliased ring included), moving at most a quarter radius.
+    fn fit_behind(
+        &mut self,
+        img: &Array2<f32>,
+        model: &BeadModel,
+        t: &BeadTemplate,
+        at: (f64, f64),
+        front: &[(f64, f64)],
+    ) -> Option<TemplateFit> {
+        let r = model.rim_radius;
+        t.fit(
+            img,
+            at,
+            model.noise,
+            0.25 * r,
+            (front, r + 0.5),
+            &mut self.fit,
+        )
+    }
+
     /// Vote peaks that left no detection near them (their fit slid onto the nearer bead that
     /// half hides them, or failed on its pixels): each is fitted again from its peak with the
     /// nearer beads' discs masked, as in [`Workspace::behind_front_beads`], and kept if it
@@ -1273,23 +1279,11 @@ impl Workspace {
         let mut front: Vec<(f64, f64)> = Vec::new();
         let con = std::mem::take(&mut self.con);
         for (x, y, _) in orphans {
-            front.clear();
-            front.extend(
-                kept.iter()
-                    .filter(|k| (k.x - x).hypot(k.y - y) < 2.0 * r - 1.0)
-                    .map(|k| (k.x, k.y)),
-            );
+            overlapping(kept, (x, y), r, &mut front);
             if front.is_empty() {
                 continue;
             }
-            let Some(m) = t.fit(
-                img,
-                (x, y),
-                model.noise,
-                0.25 * r,
-                (&front, r + 0.5),
-                &mut self.fit,
-            ) else {
+            let Some(m) = self.fit_behind(img, model, t, (x, y), &front) else {
                 continue;
             };
             if m.match_fraction < params.min_match
@@ -1309,6 +1303,17 @@ impl Workspace {
         }
         self.con = con;
     }
+}
+
+/// Centres of the detections of `kept` whose discs (radius `r`) overlap a bead at `at`:
+/// the nearer beads that may hide it, into `front`.
+fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64, f64)>) {
+    front.clear();
+    front.extend(
+        kept.iter()
+            .filter(|k| (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0)
+            .map(|k| (k.x, k.y)),
+    );
 }
 
 /// A vote peak this far (in diameters) from every detection gets a second chance.
