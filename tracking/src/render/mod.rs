@@ -325,8 +325,12 @@ impl Renderer {
                     };
                     match optics {
                         Optics::Orthographic => ctx.band(&FlatPainter, band, list, scratch),
-                        Optics::Pinhole(o) => ctx.band(&RayPainter(o), band, list, scratch),
-                        Optics::Table(o) => ctx.band(&RayPainter(o), band, list, scratch),
+                        Optics::Pinhole(o) => {
+                            ctx.band(&RayPainter::new(o, ctx.key), band, list, scratch)
+                        }
+                        Optics::Table(o) => {
+                            ctx.band(&RayPainter::new(o, ctx.key), band, list, scratch)
+                        }
                     }
                 })
             });
@@ -640,20 +644,36 @@ impl BeadPainter for FlatPainter {
 }
 
 /// One ray per pixel (perspective, refraction), cast at the beads whose image can reach it.
-struct RayPainter<'r, R: PixelRays>(&'r R);
+struct RayPainter<'r, R: PixelRays> {
+    rays: &'r R,
+    /// The point the rays' origins are measured from (m), `rays.reference()`.
+    reference: [f64; 3],
+    /// The unit key-light direction, as the kernels take it.
+    key: [f32; 3],
+}
+
+impl<'r, R: PixelRays> RayPainter<'r, R> {
+    fn new(rays: &'r R, key: [f64; 3]) -> Self {
+        RayPainter {
+            rays,
+            reference: rays.reference(),
+            key: key.map(|k| k as f32),
+        }
+    }
+}
 
 impl<R: PixelRays> BeadPainter for RayPainter<'_, R> {
     type Bead = RayBead;
     fn skip_hidden(&self) -> bool {
         // The visible fraction needs the summed coverage where the area is not analytic.
-        self.0.analytic_area()
+        self.rays.analytic_area()
     }
     fn bead(&self, ctx: &BandContext<'_>, s: &Prepared) -> RayBead {
         RayBead {
             r2: s.r2 as f32,
             inv_r: s.inv_r as f32,
             ramp: s.ramp as f32,
-            key: ctx.key.map(|k| k as f32),
+            key: self.key,
             half: s.half.map(|h| h as f32),
             look: BeadLook::new(ctx.lighting, s.albedo, s.light),
         }
@@ -662,7 +682,7 @@ impl<R: PixelRays> BeadPainter for RayPainter<'_, R> {
         (s.half_u, s.half_v)
     }
     fn start_row(&self, row: usize, c_lo: usize, lanes: usize, rays: &mut RayRow) -> bool {
-        self.0.fill_row(row, c_lo, lanes, rays)
+        self.rays.fill_row(row, c_lo, lanes, rays)
     }
     #[inline(always)]
     fn sample<const SHARP: u32>(
@@ -676,8 +696,7 @@ impl<R: PixelRays> BeadPainter for RayPainter<'_, R> {
         a_acc: &mut [f32],
         l_acc: &mut [f32],
     ) {
-        let reference = self.0.reference();
-        let c = [0, 1, 2].map(|i| (s.first[i] + k * s.step[i] - reference[i]) as f32);
+        let c = [0, 1, 2].map(|i| (s.first[i] + k * s.step[i] - self.reference[i]) as f32);
         ray_row::<SHARP>(bead, c, rays, a_acc, l_acc);
     }
 }
