@@ -45,18 +45,6 @@ pub struct Spot {
     pub visible: f64,
 }
 
-impl Spot {
-    /// A fully seen spot of unit mass at (x, y).
-    pub fn at(x: f64, y: f64) -> Self {
-        Spot {
-            x,
-            y,
-            mass: 1.0,
-            visible: 1.0,
-        }
-    }
-}
-
 /// One point of a track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPoint {
@@ -441,6 +429,16 @@ pub fn hungarian(cost: &[f64], n: usize) -> Vec<usize> {
 mod tests {
     use super::*;
 
+    /// A fully seen spot of unit mass at (x, y).
+    fn spot(x: f64, y: f64) -> Spot {
+        Spot {
+            x,
+            y,
+            mass: 1.0,
+            visible: 1.0,
+        }
+    }
+
     fn brute(cost: &[f64], n: usize) -> f64 {
         fn rec(cost: &[f64], n: usize, row: usize, used: &mut Vec<bool>) -> f64 {
             if row == n {
@@ -492,13 +490,7 @@ mod tests {
         });
         for f in 0..12 {
             let t = f as f64;
-            l.push(
-                f,
-                &[
-                    Spot::at(10.0 + 4.0 * t, 50.0),
-                    Spot::at(60.0 - 4.0 * t, 56.0),
-                ],
-            );
+            l.push(f, &[spot(10.0 + 4.0 * t, 50.0), spot(60.0 - 4.0 * t, 56.0)]);
         }
         let tracks = l.finish();
         assert_eq!(tracks.len(), 2);
@@ -520,7 +512,7 @@ mod tests {
             let dets: Vec<Spot> = if f == 4 || f == 5 {
                 vec![]
             } else {
-                vec![Spot::at(2.0 * f as f64, 0.0)]
+                vec![spot(2.0 * f as f64, 0.0)]
             };
             l.push(f, &dets);
         }
@@ -540,7 +532,7 @@ mod tests {
         for f in 0..6 {
             let t = f as f64;
             let dets: Vec<Spot> = (0..240)
-                .map(|k| Spot::at((k % 40) as f64 * 10.0 + 3.0 * t, (k / 40) as f64 * 10.0 + t))
+                .map(|k| spot((k % 40) as f64 * 10.0 + 3.0 * t, (k / 40) as f64 * 10.0 + t))
                 .collect();
             l.push(f, &dets);
         }
