@@ -759,6 +759,15 @@ mod tests {
             .collect()
     }
 
+    /// The pressure operator of a pipe of `length_m` at `across` cells across with face
+    /// coefficients D uniform in [0.3, 1] (as ε a in a bed), drawn from `seed`.
+    fn random_operator(length_m: f64, across: usize, seed: u64) -> (PipeGrid, PressureOperator) {
+        let grid = PipeGrid::new(0.0254, length_m, across);
+        let d = uniform(3 * grid.len(), 0.3, 1.0, seed);
+        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
+        (grid, op)
+    }
+
     fn relative_residual(op: &PressureOperator, p: &[f64], b: &[f64]) -> f64 {
         let mut ap = vec![0.0; b.len()];
         op.apply(p, &mut ap);
@@ -788,10 +797,8 @@ mod tests {
         // D uniform in [0.3, 1] per face (as ε a in a bed), 13 across, 0.15 m (77 layers,
         // 10 549 cells, two coarse levels); reference: the banded Cholesky factor of the
         // whole operator. Measured: 18 iterations to 1e-11 (layer-coarse two-level: 143).
-        let grid = PipeGrid::new(0.0254, 0.15, 13);
+        let (grid, op) = random_operator(0.15, 13, 11);
         let n = grid.len();
-        let d = uniform(3 * n, 0.3, 1.0, 11);
-        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
         assert_eq!(op.multigrid.levels.len(), 2);
         let b = uniform(n, -1.0, 1.0, 13);
         let mut exact = b.clone();
@@ -812,10 +819,8 @@ mod tests {
     fn coarse_operator_is_the_galerkin_product() {
         // 6 across, 0.1 m: 768 cells, one coarse level. R A Rᵀ formed densely from the fine
         // operator and the aggregates equals the coarse stencil, entry by entry.
-        let grid = PipeGrid::new(0.0254, 0.1, 6);
+        let (grid, op) = random_operator(0.1, 6, 17);
         let n = grid.len();
-        let d = uniform(3 * n, 0.3, 1.0, 17);
-        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
         let [level] = &op.multigrid.levels[..] else {
             panic!("{} levels", op.multigrid.levels.len());
         };
@@ -852,10 +857,8 @@ mod tests {
     fn the_v_cycle_is_symmetric_positive_definite_and_returns_its_product() {
         // CG needs u·Bv = v·Bu and u·Bu > 0; the solve also uses the A z the last sweep
         // returns instead of a product of its own.
-        let grid = PipeGrid::new(0.0254, 0.15, 13);
+        let (grid, op) = random_operator(0.15, 13, 19);
         let n = grid.len();
-        let d = uniform(3 * n, 0.3, 1.0, 19);
-        let op = PressureOperator::new(&grid, |c, axis| d[3 * c + axis]);
         let mut solve_work = SolveWork::default();
         solve_work.prepare(n, &op.multigrid);
         let work = &mut solve_work.levels;
