@@ -1152,14 +1152,17 @@ impl Workspace {
                     return rim.map(|d| (d, v));
                 };
                 let start = rim.map_or((x, y), |d| (d.x, d.y));
-                let m = t.fit(
-                    img,
-                    start,
-                    model.noise,
-                    TEMPLATE_MOVE_PX,
-                    (&[], 0.0),
-                    &mut fit,
-                )?;
+                let fit_from = |at, fit: &mut FitScratch| {
+                    t.fit_or_heading(img, at, model.noise, TEMPLATE_MOVE_PX, (&[], 0.0), fit)
+                };
+                let (m, rim) = match fit_from(start, &mut fit) {
+                    Ok(m) => (m, rim),
+                    // The peak sits between beads and its fit ran off toward one (often a
+                    // bead in front of two half-hidden ones, whose votes outweigh its own):
+                    // fit again from there, as a bead with no outline fit.
+                    Err(Some(heading)) => (fit_from(heading, &mut fit).ok()?, None),
+                    Err(None) => return None,
+                };
                 let need = params.min_match + if rim.is_some() { 0.0 } else { NO_RIM_MATCH };
                 (m.match_fraction >= need).then(|| {
                     let mut d = rim.unwrap_or(Detection {

@@ -155,6 +155,21 @@ impl BeadTemplate {
         front: (&[(f64, f64)], f64),
         s: &mut FitScratch,
     ) -> Option<TemplateFit> {
+        self.fit_or_heading(img, start, noise, max_move_px, front, s)
+            .ok()
+    }
+
+    /// [`Self::fit`], telling why it failed: `Err(Some(p))` when it left the allowed
+    /// circle heading for `p` (a bead there, not at `start`), `Err(None)` otherwise.
+    pub fn fit_or_heading(
+        &self,
+        img: &Array2<f32>,
+        start: (f64, f64),
+        noise: f32,
+        max_move_px: f64,
+        front: (&[(f64, f64)], f64),
+        s: &mut FitScratch,
+    ) -> Result<TemplateFit, Option<(f64, f64)>> {
         let (front, front_r) = front;
         let front_r2 = front_r * front_r;
         let (h, w) = img.dim();
@@ -195,7 +210,7 @@ impl BeadTemplate {
                 }
             }
             if s.res.len() < 20 {
-                return None;
+                return Err(None);
             }
             let tukey = it >= HUBER_ITERATIONS;
             let c = if tukey { 4.685 * sigma } else { 1.345 * sigma };
@@ -236,22 +251,22 @@ impl BeadTemplate {
             if it == ITERATIONS {
                 break;
             }
-            let d = solve4(m, g)?;
+            let d = solve4(m, g).ok_or(None)?;
             cx += d[0];
             cy += d[1];
             a += d[2];
             b += d[3];
             if !(cx.is_finite() && cy.is_finite() && a > 0.2 && a < 5.0) {
-                return None;
+                return Err(None);
             }
             if (cx - start.0).hypot(cy - start.1) > max_move_px {
-                return None;
+                return Err(Some((cx, cy)));
             }
             if tukey && d[0].hypot(d[1]) < 0.003 {
                 break;
             }
         }
-        Some(TemplateFit {
+        Ok(TemplateFit {
             x: cx,
             y: cy,
             match_fraction: inliers as f64 / disc.max(1) as f64,

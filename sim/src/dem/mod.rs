@@ -7,6 +7,7 @@
 
 pub mod clump;
 pub mod contact;
+pub mod contact_batch;
 pub mod insert;
 pub mod neighbor;
 pub mod rotation;
@@ -14,7 +15,8 @@ pub mod walls;
 
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
-use contact::{hertz_mindlin, hertz_mindlin_with_roots, ContactInput, ContactMaterial};
+use contact::ContactMaterial;
+use contact_batch::{ContactBatch, StagedContact};
 use nalgebra::{UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
 use std::sync::{Arc, Mutex};
@@ -128,6 +130,9 @@ pub struct DemState {
     /// Per-thread force-loop buffers (reused every step; hold nothing between steps).
     #[serde(skip)]
     scratch: Vec<ForceScratch>,
+    /// Mass of each sphere's body (kg), refreshed at every neighbour rebuild.
+    #[serde(skip)]
+    sphere_mass: Vec<f64>,
     /// Worker threads when `params.threads > 1` (started again after a resume).
     #[serde(skip)]
     team: Option<Arc<SpinTeam>>,
@@ -154,6 +159,7 @@ impl DemState {
             time_origin_s: 0.0,
             steps_origin: 0,
             scratch: Vec::new(),
+            sphere_mass: Vec::new(),
             team: None,
             wall_force_sum: [Vector3::zeros(); WALLS],
             wall_force_steps: 0,
@@ -278,7 +284,20 @@ impl DemState {
         self.finish_step(0.0);
     }
 
+    /// Mass of each sphere's body, looked up once instead of per contact.
+    fn refresh_sphere_mass(&mut self) {
+        let (b, t) = (&self.bodies, &self.templates);
+        self.sphere_mass.clear();
+        self.sphere_mass.extend(
+            self.spheres
+                .body
+                .iter()
+                .map(|&k| t[b.template[k as usize] as usize].mass_kg),
+        );
+    }
+
     fn rebuild_neighbors(&mut self) {
+        self.refresh_sphere_mass();
         let dom = Domain {
             half_width_m: self.params.walls.radius_m,
             length_m: self.params.walls.top_m,
@@ -426,6 +445,9 @@ impl DemState {
     /// external force).
     fn compute_forces(&mut self) {
         let n = self.sphere_count();
+        if self.sphere_mass.len() != n {
+            self.refresh_sphere_mass();
+        }
         let threads = self.params.threads.max(1);
         if self.scratch.len() != threads {
             self.scratch = vec![ForceScratch::default(); threads];
@@ -453,8 +475,7 @@ impl DemState {
 
         let ctx = ForceContext {
             params: &self.params,
-            templates: &self.templates,
-            body_template: &self.bodies.template,
+            sphere_mass: &self.sphere_mass,
             omega: &self.bodies.omega,
             sph_body: &self.spheres.body,
             radius: &self.spheres.radius,
@@ -718,25 +739,20 @@ struct ForceScratch {
     acc: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// Total force of each wall on this worker's spheres (N).
     wall_force: [Vector3<f64>; WALLS],
-    /// Contacts found this step: pair index, i, j, centre offset, and the staged scalars.
-    pair: Vec<u32>,
+    /// This step's contacts: sphere pairs first, then wall contacts.
+    batch: ContactBatch,
+    /// Sphere i of each contact, and j (pairs) or the wall (walls).
     i: Vec<u32>,
     j: Vec<u32>,
-    dvec: Vec<Vector3<f64>>,
-    d2: Vec<f64>,
-    rsum: Vec<f64>,
-    r_eff: Vec<f64>,
-    m_eff: Vec<f64>,
-    dist: Vec<f64>,
-    sqrt_rd: Vec<f64>,
-    sqrt_sn_m: Vec<f64>,
+    /// Where each contact's history lives: pair index (pairs) or this worker's sphere.
+    slot: Vec<u32>,
 }
 
 /// Read-only view of what the force loop needs.
 struct ForceContext<'a> {
     params: &'a DemParams,
-    templates: &'a [ClumpTemplate],
-    body_template: &'a [u16],
+    /// Mass of each sphere's body (kg).
+    sphere_mass: &'a [f64],
     omega: &'a [Vector3<f64>],
     sph_body: &'a [u32],
     radius: &'a [f64],
@@ -747,14 +763,9 @@ struct ForceContext<'a> {
 }
 
 impl ForceContext<'_> {
-    #[inline]
-    fn mass(&self, sphere: usize) -> f64 {
-        self.templates[self.body_template[self.sph_body[sphere] as usize] as usize].mass_kg
-    }
-
     /// Pair and wall forces of spheres lo..hi into `sc.acc` (force, torque about the centre).
-    /// Three stages: find the contacts, their square roots in one vectorisable pass, then the
-    /// forces — so the sqrt latency of one contact no longer stalls the next.
+    /// Three stages: stage the contacts, run Hertz–Mindlin on all of them in one SIMD
+    /// pass, then add the results to the spheres and write the histories back.
     fn run(
         &self,
         lo: usize,
@@ -765,124 +776,111 @@ impl ForceContext<'_> {
     ) {
         let dt = self.params.dt_s;
         let pair_base = self.start[lo];
-        sc.pair.clear();
+        let batch = &mut sc.batch;
+        batch.clear();
         sc.i.clear();
         sc.j.clear();
-        sc.dvec.clear();
-        sc.d2.clear();
-        sc.rsum.clear();
-        sc.r_eff.clear();
-        sc.m_eff.clear();
-        for i in lo..hi {
-            let (pi, ri) = (self.pos[i], self.radius[i]);
-            let mi = self.mass(i);
-            for k in self.start[i]..self.start[i + 1] {
-                let j = self.partner[k] as usize;
-                let dvec = self.pos[j] - pi;
-                let d2 = dvec.norm_squared();
-                let rj = self.radius[j];
-                let rsum = ri + rj;
-                if d2 >= rsum * rsum {
-                    shear[k - pair_base] = Vector3::zeros();
-                    continue;
-                }
-                let mj = self.mass(j);
-                sc.pair.push((k - pair_base) as u32);
-                sc.i.push(i as u32);
-                sc.j.push(j as u32);
-                sc.dvec.push(dvec);
-                sc.d2.push(d2);
-                sc.rsum.push(rsum);
-                sc.r_eff.push(ri * rj * (1.0 / rsum));
-                sc.m_eff.push(mi * mj * (1.0 / (mi + mj)));
-            }
-        }
-        let nc = sc.pair.len();
-        let two_y = 2.0 * self.params.pp.y_eff_pa;
-        sc.dist.clear();
-        sc.dist.extend(sc.d2.iter().map(|d2| d2.sqrt()));
-        sc.sqrt_rd.clear();
-        sc.sqrt_rd.extend(
-            sc.r_eff
-                .iter()
-                .zip(&sc.rsum)
-                .zip(&sc.dist)
-                .map(|((r, rs), d)| (r * (rs - d)).sqrt()),
-        );
-        sc.sqrt_sn_m.clear();
-        sc.sqrt_sn_m.extend(
-            sc.sqrt_rd
-                .iter()
-                .zip(&sc.m_eff)
-                .map(|(a, m)| (two_y * a * m).sqrt()),
-        );
-        let buf = &mut sc.acc;
-        for c in 0..nc {
-            let (i, j) = (sc.i[c] as usize, sc.j[c] as usize);
-            let dist = sc.dist[c];
-            let n = sc.dvec[c] * (1.0 / dist);
-            let overlap = sc.rsum[c] - dist;
-            let (ri, rj) = (self.radius[i], self.radius[j]);
-            let (ci, cj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
-            let wi = self.omega[self.sph_body[i] as usize];
-            let wj = self.omega[self.sph_body[j] as usize];
-            let v_ci = self.vel[i] + wi.cross(&(n * ci));
-            let v_cj = self.vel[j] + wj.cross(&(n * -cj));
-            let input = ContactInput {
-                normal: n,
-                overlap_m: overlap,
-                rel_vel: v_cj - v_ci,
-                rel_omega: wj - wi,
-                r_eff_m: sc.r_eff[c],
-                m_eff_kg: sc.m_eff[c],
-            };
-            let sh = &mut shear[sc.pair[c] as usize];
-            let cf = hertz_mindlin_with_roots(
-                &self.params.pp,
-                &input,
-                sc.sqrt_rd[c],
-                sc.sqrt_sn_m[c],
-                sh,
-                dt,
-            );
-            let tq_i = (n * ci).cross(&cf.force) + cf.rolling_torque;
-            let tq_j = (n * cj).cross(&cf.force) - cf.rolling_torque;
-            buf[i].0 += cf.force;
-            buf[i].1 += tq_i;
-            buf[j].0 -= cf.force;
-            buf[j].1 += tq_j;
-        }
-        let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
+        sc.slot.clear();
         for i in lo..hi {
             let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
             let wi = self.omega[self.sph_body[i] as usize];
-            let mi = self.mass(i);
-            // Walls.
+            let mi = self.sphere_mass[i];
+            for k in self.start[i]..self.start[i + 1] {
+                let j = self.partner[k] as usize;
+                let d = self.pos[j] - pi;
+                let rj = self.radius[j];
+                let rsum = ri + rj;
+                if d.norm_squared() >= rsum * rsum {
+                    shear[k - pair_base] = Vector3::zeros();
+                    continue;
+                }
+                let mj = self.sphere_mass[j];
+                // Staged raw; `pair_geometry` turns offset and radii into n, δ, arms, R*.
+                batch.push(&StagedContact {
+                    n: d,
+                    overlap_m: rsum,
+                    arm_i_m: ri,
+                    arm_j_m: rj,
+                    r_eff_m: 0.0,
+                    m_eff_kg: mi * mj * (1.0 / (mi + mj)),
+                    dv: self.vel[j] - vi,
+                    w_i: wi,
+                    w_j: self.omega[self.sph_body[j] as usize],
+                    shear: shear[k - pair_base],
+                });
+                sc.i.push(i as u32);
+                sc.j.push(j as u32);
+                sc.slot.push((k - pair_base) as u32);
+            }
+        }
+        let pairs = batch.len();
+        let walls_from = batch.pad();
+        batch.pair_geometry(0..walls_from);
+        let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
+        for i in lo..hi {
+            let (pi, ri) = (self.pos[i], self.radius[i]);
             let hist = &mut wall_shear[i - lo];
             let hits = self.params.walls.contacts(&pi, ri, &mut wall_hits);
             let mut touched = [false; WALLS];
             for &(wall, n, overlap) in &wall_hits[..hits] {
                 touched[wall as usize] = true;
-                let ci = ri - overlap;
-                let v_ci = vi + wi.cross(&(n * ci));
-                let input = ContactInput {
-                    normal: n,
+                // R* = r and m* = the body's mass; the wall does not move.
+                batch.push(&StagedContact {
+                    n,
                     overlap_m: overlap,
-                    rel_vel: -v_ci,
-                    rel_omega: -wi,
+                    arm_i_m: ri - overlap,
+                    arm_j_m: 0.0,
                     r_eff_m: ri,
-                    m_eff_kg: mi,
-                };
-                let cf = hertz_mindlin(&self.params.pw, &input, &mut hist[wall as usize], dt);
-                sc.wall_force[wall as usize] += cf.force;
-                sc.acc[i].0 += cf.force;
-                sc.acc[i].1 += (n * ci).cross(&cf.force) + cf.rolling_torque;
+                    m_eff_kg: self.sphere_mass[i],
+                    dv: -self.vel[i],
+                    w_i: self.omega[self.sph_body[i] as usize],
+                    w_j: Vector3::zeros(),
+                    shear: hist[wall as usize],
+                });
+                sc.i.push(i as u32);
+                sc.j.push(wall as u32);
+                sc.slot.push((i - lo) as u32);
             }
             for (w, t) in touched.iter().enumerate() {
                 if !t {
                     hist[w] = Vector3::zeros();
                 }
             }
+        }
+        let walls = batch.len() - walls_from;
+        let all = batch.pad();
+        batch.hertz_mindlin(&self.params.pp, 0..walls_from, dt);
+        batch.hertz_mindlin(&self.params.pw, walls_from..all, dt);
+        let acc = &mut sc.acc;
+        // A sphere's pairs are consecutive: sum them here, add to `acc` once.
+        let (mut cur, mut f_i, mut tq_sum) = (usize::MAX, Vector3::zeros(), Vector3::zeros());
+        for c in 0..pairs {
+            let (i, j) = (sc.i[c] as usize, sc.j[c] as usize);
+            if i != cur {
+                if let Some(a) = acc.get_mut(cur) {
+                    a.0 += f_i;
+                    a.1 += tq_sum;
+                }
+                (cur, f_i, tq_sum) = (i, Vector3::zeros(), Vector3::zeros());
+            }
+            let [f, tq_i, tq_j, sh] = batch.result(c);
+            shear[sc.slot[c] as usize] = sh;
+            f_i += f;
+            tq_sum += tq_i;
+            acc[j].0 -= f;
+            acc[j].1 += tq_j;
+        }
+        if let Some(a) = acc.get_mut(cur) {
+            a.0 += f_i;
+            a.1 += tq_sum;
+        }
+        for c in pairs..pairs + walls {
+            let (i, wall) = (sc.i[c] as usize, sc.j[c] as usize);
+            let [f, tq_i, _, sh] = batch.result(walls_from + c - pairs);
+            wall_shear[sc.slot[c] as usize][wall] = sh;
+            sc.wall_force[wall] += f;
+            acc[i].0 += f;
+            acc[i].1 += tq_i;
         }
     }
 }

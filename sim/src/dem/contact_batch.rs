@@ -1,0 +1,451 @@
+//! Hertz–Mindlin ([`super::contact`]) for all contacts of a step at once. The contacts are
+//! staged as structure of arrays and the force runs as one branch-free loop (the Coulomb
+//! limit and rolling resistance as selects), which the compiler spreads over SIMD lanes —
+//! AVX2 or AVX-512 where the CPU has them, chosen at run time. No fused multiply-add is
+//! used, so every CPU rounds the same and results do not depend on the lanes.
+
+use super::contact::ContactMaterial;
+use nalgebra::Vector3;
+
+/// Contacts per block: the SIMD width of AVX-512 in f64.
+pub const LANES: usize = 8;
+
+type Lanes = [f64; LANES];
+
+/// Eight contacts, seen from sphere i: inputs, then the kernel's outputs (same lane). A
+/// wall contact has no sphere j: its velocity, spin and lever arm are zero. One struct per
+/// block (not one array per field) lets the compiler prove the lanes' loads and stores apart.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Block {
+    /// Unit normal from i toward j or the wall. Holds x_j − x_i (m) until `pair_geometry`.
+    pub n: [Lanes; 3],
+    /// Overlap δ_n (m). Holds r_i + r_j until `pair_geometry`.
+    pub overlap_m: Lanes,
+    /// Lever arms from the centres of i and j to the contact point (m); r_i, r_j until
+    /// `pair_geometry`.
+    pub arm_i_m: Lanes,
+    pub arm_j_m: Lanes,
+    /// Effective radius R* (m) and mass m* (kg).
+    pub r_eff_m: Lanes,
+    pub m_eff_kg: Lanes,
+    /// Velocity of j's centre minus i's (m/s).
+    pub dv: [Lanes; 3],
+    /// Angular velocities of i and j (rad/s).
+    pub w_i: [Lanes; 3],
+    pub w_j: [Lanes; 3],
+    /// Tangential history (m): read by the kernel, and written back by it.
+    pub shear: [Lanes; 3],
+    /// Force on i (N); j gets the opposite.
+    pub force: [Lanes; 3],
+    /// Torques on i and j about their centres (N·m).
+    pub torque_i: [Lanes; 3],
+    pub torque_j: [Lanes; 3],
+}
+
+/// The contacts of a step in blocks of [`LANES`].
+#[derive(Debug, Clone, Default)]
+pub struct ContactBatch {
+    len: usize,
+    blocks: Vec<Block>,
+}
+
+/// What the kernel of one contact reads (one lane of the batch).
+pub struct StagedContact {
+    pub n: Vector3<f64>,
+    pub overlap_m: f64,
+    pub arm_i_m: f64,
+    pub arm_j_m: f64,
+    pub r_eff_m: f64,
+    pub m_eff_kg: f64,
+    pub dv: Vector3<f64>,
+    pub w_i: Vector3<f64>,
+    pub w_j: Vector3<f64>,
+    pub shear: Vector3<f64>,
+}
+
+/// A contact that fills the lanes after the last real one: finite everywhere, no force.
+const IDLE: StagedContact = StagedContact {
+    n: Vector3::new(1.0, 0.0, 0.0),
+    overlap_m: 2.0,
+    arm_i_m: 1.0,
+    arm_j_m: 1.0,
+    r_eff_m: 1.0,
+    m_eff_kg: 1.0,
+    dv: Vector3::new(0.0, 0.0, 0.0),
+    w_i: Vector3::new(0.0, 0.0, 0.0),
+    w_j: Vector3::new(0.0, 0.0, 0.0),
+    shear: Vector3::new(0.0, 0.0, 0.0),
+};
+
+#[inline(always)]
+fn put(v: &mut [Lanes; 3], l: usize, x: Vector3<f64>) {
+    v[0][l] = x.x;
+    v[1][l] = x.y;
+    v[2][l] = x.z;
+}
+
+#[inline(always)]
+fn get(v: &[Lanes; 3], l: usize) -> Vector3<f64> {
+    Vector3::new(v[0][l], v[1][l], v[2][l])
+}
+
+impl ContactBatch {
+    /// Contacts staged, padding lanes included.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Empties the batch (keeps its memory).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Appends a contact; returns its index.
+    #[inline(always)]
+    pub fn push(&mut self, c: &StagedContact) -> usize {
+        let k = self.len;
+        let (blk, l) = (k / LANES, k % LANES);
+        if blk == self.blocks.len() {
+            self.blocks.push(Block::default());
+        }
+        let b = &mut self.blocks[blk];
+        put(&mut b.n, l, c.n);
+        b.overlap_m[l] = c.overlap_m;
+        b.arm_i_m[l] = c.arm_i_m;
+        b.arm_j_m[l] = c.arm_j_m;
+        b.r_eff_m[l] = c.r_eff_m;
+        b.m_eff_kg[l] = c.m_eff_kg;
+        put(&mut b.dv, l, c.dv);
+        put(&mut b.w_i, l, c.w_i);
+        put(&mut b.w_j, l, c.w_j);
+        put(&mut b.shear, l, c.shear);
+        self.len = k + 1;
+        k
+    }
+
+    /// Fills the last block with idle lanes, so the next contact starts a block; returns
+    /// the new length. Pairs and wall contacts (different materials) start blocks apart.
+    pub fn pad(&mut self) -> usize {
+        while !self.len.is_multiple_of(LANES) {
+            self.push(&IDLE);
+        }
+        self.len
+    }
+
+    /// Force on i, torque on i, torque on j and the updated history of contact `k`.
+    #[inline(always)]
+    pub fn result(&self, k: usize) -> [Vector3<f64>; 4] {
+        let (b, l) = (&self.blocks[k / LANES], k % LANES);
+        [
+            get(&b.force, l),
+            get(&b.torque_i, l),
+            get(&b.torque_j, l),
+            get(&b.shear, l),
+        ]
+    }
+
+    /// Turns the pairs of the blocks covering `range` (staged with n = x_j − x_i, overlap =
+    /// r_i + r_j, arms = r_i, r_j) into unit normal, overlap, lever arms and R*. `range`
+    /// starts at a block boundary and its last block is padded.
+    pub fn pair_geometry(&mut self, range: std::ops::Range<usize>) {
+        let unused = ContactMaterial::new(1.0, 0.0, 0.5, 0.0, 0.0);
+        dispatch::<0>(self.blocks_of(range), &unused, 0.0);
+    }
+
+    /// Runs Hertz–Mindlin with material `mat` on the blocks covering `range`.
+    pub fn hertz_mindlin(
+        &mut self,
+        mat: &ContactMaterial,
+        range: std::ops::Range<usize>,
+        dt_s: f64,
+    ) {
+        let blocks = self.blocks_of(range);
+        if mat.rolling_friction > 0.0 {
+            dispatch::<2>(blocks, mat, dt_s);
+        } else {
+            dispatch::<1>(blocks, mat, dt_s);
+        }
+    }
+
+    fn blocks_of(&mut self, range: std::ops::Range<usize>) -> &mut [Block] {
+        debug_assert!(range.start.is_multiple_of(LANES));
+        &mut self.blocks[range.start / LANES..range.end.div_ceil(LANES)]
+    }
+}
+
+impl Block {
+    #[inline(always)]
+    fn pair_geometry(&mut self) {
+        for l in 0..LANES {
+            let (dx, dy, dz) = (self.n[0][l], self.n[1][l], self.n[2][l]);
+            let dist = (dx * dx + dy * dy + dz * dz).sqrt();
+            let inv = 1.0 / dist;
+            let (ri, rj, rsum) = (self.arm_i_m[l], self.arm_j_m[l], self.overlap_m[l]);
+            let overlap = rsum - dist;
+            self.n[0][l] = dx * inv;
+            self.n[1][l] = dy * inv;
+            self.n[2][l] = dz * inv;
+            self.overlap_m[l] = overlap;
+            self.arm_i_m[l] = ri - 0.5 * overlap;
+            self.arm_j_m[l] = rj - 0.5 * overlap;
+            self.r_eff_m[l] = ri * rj * (1.0 / rsum);
+        }
+    }
+
+    /// LIGGGHTS `hertz tangential history` with the Coulomb limit, as
+    /// [`super::contact::hertz_mindlin`], written with selects instead of branches.
+    #[inline(always)]
+    fn hertz_mindlin<const ROLLING: bool>(&mut self, mat: &ContactMaterial, dt: f64) {
+        let two_y = 2.0 * mat.y_eff_pa;
+        let eight_g = 8.0 * mat.g_eff_pa;
+        let (mu, rf, damping, gt_n) = (
+            mat.friction,
+            mat.rolling_friction,
+            mat.damping,
+            mat.gamma_t_over_n,
+        );
+        for l in 0..LANES {
+            let (n0, n1, n2) = (self.n[0][l], self.n[1][l], self.n[2][l]);
+            let overlap = self.overlap_m[l];
+            let r_eff = self.r_eff_m[l];
+            let sqrt_rd = (r_eff * overlap).sqrt();
+            let s_n = two_y * sqrt_rd;
+            let s_t = eight_g * sqrt_rd;
+            let k_n = (2.0 / 3.0) * s_n;
+            let gamma_n = damping * (s_n * self.m_eff_kg[l]).sqrt();
+            let gamma_t = gamma_n * gt_n;
+            // Velocity of j's contact point minus i's: Δv − (a_i ω_i + a_j ω_j) × n.
+            let (ci, cj) = (self.arm_i_m[l], self.arm_j_m[l]);
+            let (wi, wj) = (&self.w_i, &self.w_j);
+            let ax = ci * wi[0][l] + cj * wj[0][l];
+            let ay = ci * wi[1][l] + cj * wj[1][l];
+            let az = ci * wi[2][l] + cj * wj[2][l];
+            let vx = self.dv[0][l] - (ay * n2 - az * n1);
+            let vy = self.dv[1][l] - (az * n0 - ax * n2);
+            let vz = self.dv[2][l] - (ax * n1 - ay * n0);
+            let vn = vx * n0 + vy * n1 + vz * n2;
+            let (vtx, vty, vtz) = (vx - n0 * vn, vy - n1 * vn, vz - n2 * vn);
+            // Normal force magnitude on i, positive = repulsive (pushes i along −n).
+            let fn_mag = k_n * overlap - gamma_n * vn;
+            // Shear history: accumulate, then project onto the tangent plane.
+            let sh = &self.shear;
+            let (hx, hy, hz) = (
+                sh[0][l] + vtx * dt,
+                sh[1][l] + vty * dt,
+                sh[2][l] + vtz * dt,
+            );
+            let hn = hx * n0 + hy * n1 + hz * n2;
+            let (hx, hy, hz) = (hx - n0 * hn, hy - n1 * hn, hz - n2 * hn);
+            let (ex, ey, ez) = (hx * s_t, hy * s_t, hz * s_t);
+            let e2 = ex * ex + ey * ey + ez * ez;
+            let ft_max = mu * fn_mag.abs();
+            // Sliding: the elastic part scaled to μ|F_n|, no damping, history scaled alike.
+            let slide = e2 > ft_max * ft_max;
+            let ratio = ft_max / e2.sqrt();
+            let scale = if slide { ratio } else { 1.0 };
+            let g = if slide { 0.0 } else { gamma_t };
+            let (ftx, fty, ftz) = (
+                ex * scale + vtx * g,
+                ey * scale + vty * g,
+                ez * scale + vtz * g,
+            );
+            self.shear[0][l] = hx * scale;
+            self.shear[1][l] = hy * scale;
+            self.shear[2][l] = hz * scale;
+            let (f0, f1, f2) = (ftx - n0 * fn_mag, fty - n1 * fn_mag, ftz - n2 * fn_mag);
+            self.force[0][l] = f0;
+            self.force[1][l] = f1;
+            self.force[2][l] = f2;
+            // Lever-arm torques (n a) × F, plus rolling resistance M_r on i (−M_r on j).
+            let (mut mx, mut my, mut mz) = (0.0, 0.0, 0.0);
+            if ROLLING {
+                let rx = wj[0][l] - wi[0][l];
+                let ry = wj[1][l] - wi[1][l];
+                let rz = wj[2][l] - wi[2][l];
+                let rn = rx * n0 + ry * n1 + rz * n2;
+                let (rx, ry, rz) = (rx - n0 * rn, ry - n1 * rn, rz - n2 * rn);
+                let wn = (rx * rx + ry * ry + rz * rz).sqrt();
+                let k_roll = rf * (k_n * overlap) * r_eff / wn;
+                let k = if wn > 1e-12 { k_roll } else { 0.0 };
+                (mx, my, mz) = (rx * k, ry * k, rz * k);
+            }
+            let cx = n1 * f2 - n2 * f1;
+            let cy = n2 * f0 - n0 * f2;
+            let cz = n0 * f1 - n1 * f0;
+            self.torque_i[0][l] = cx * ci + mx;
+            self.torque_i[1][l] = cy * ci + my;
+            self.torque_i[2][l] = cz * ci + mz;
+            self.torque_j[0][l] = cx * cj - mx;
+            self.torque_j[1][l] = cy * cj - my;
+            self.torque_j[2][l] = cz * cj - mz;
+        }
+    }
+}
+
+/// The block loops, each compiled for AVX-512, AVX2 and the baseline; [`simd_level`] picks.
+macro_rules! with_features {
+    ($name:ident, $feat:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $name<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64) {
+            run_mode::<MODE>(blocks, mat, dt)
+        }
+    };
+}
+with_features!(run_avx512, "avx512f");
+with_features!(run_avx2, "avx2");
+
+/// MODE 0: pair geometry; 1: Hertz–Mindlin; 2: Hertz–Mindlin with rolling resistance.
+#[inline(always)]
+fn run_mode<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64) {
+    for b in blocks {
+        match MODE {
+            0 => b.pair_geometry(),
+            1 => b.hertz_mindlin::<false>(mat, dt),
+            _ => b.hertz_mindlin::<true>(mat, dt),
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Simd {
+    Avx512,
+    Avx2,
+    Baseline,
+}
+
+/// The widest SIMD of this CPU.
+fn simd_level() -> Simd {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Simd::Avx512;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
+    }
+    Simd::Baseline
+}
+
+fn dispatch<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64) {
+    match simd_level() {
+        // SAFETY: the CPU has the feature (checked by `simd_level`).
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { run_avx512::<MODE>(blocks, mat, dt) },
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { run_avx2::<MODE>(blocks, mat, dt) },
+        _ => run_mode::<MODE>(blocks, mat, dt),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::contact::{hertz_mindlin, ContactInput};
+
+    /// The batch kernel gives the scalar Hertz–Mindlin's force, torques and history (to
+    /// rounding) on sticking and sliding contacts, with and without rolling resistance.
+    #[test]
+    fn batch_matches_the_scalar_contact() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for rolling in [0.0, 0.02] {
+            let mat = ContactMaterial::new(71e9, 0.34, 0.5, 0.5, rolling);
+            let mut batch = ContactBatch::default();
+            let mut want = Vec::new();
+            let mut sliding = 0;
+            for _ in 0..64 {
+                let v = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
+                    Vector3::new(
+                        rng.random_range(-s..s),
+                        rng.random_range(-s..s),
+                        rng.random_range(-s..s),
+                    )
+                };
+                let n = v(&mut rng, 1.0).normalize();
+                let (ri, rj) = (2.4e-3, 2.4e-3);
+                let overlap: f64 = rng.random_range(1e-8..2e-6);
+                let (ci, cj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+                let (vi, vj, wi, wj) = (
+                    v(&mut rng, 0.5),
+                    v(&mut rng, 0.5),
+                    v(&mut rng, 200.0),
+                    v(&mut rng, 200.0),
+                );
+                let shear0 = v(&mut rng, 3e-6);
+                let m = 1.2e-4;
+                let r_eff = ri * rj / (ri + rj);
+                let input = ContactInput {
+                    normal: n,
+                    overlap_m: overlap,
+                    rel_vel: (vj + wj.cross(&(n * -cj))) - (vi + wi.cross(&(n * ci))),
+                    rel_omega: wj - wi,
+                    r_eff_m: r_eff,
+                    m_eff_kg: m,
+                };
+                let mut sh = shear0;
+                let cf = hertz_mindlin(&mat, &input, &mut sh, 1e-6);
+                let tq_i = (n * ci).cross(&cf.force) + cf.rolling_torque;
+                let tq_j = (n * cj).cross(&cf.force) - cf.rolling_torque;
+                let f_n = cf.force.dot(&n);
+                if ((cf.force - n * f_n).norm() - 0.5 * f_n.abs()).abs() < 1e-9 * f_n.abs() {
+                    sliding += 1;
+                }
+                want.push([cf.force, tq_i, tq_j, sh]);
+                batch.push(&StagedContact {
+                    n,
+                    overlap_m: overlap,
+                    arm_i_m: ci,
+                    arm_j_m: cj,
+                    r_eff_m: r_eff,
+                    m_eff_kg: m,
+                    dv: vj - vi,
+                    w_i: wi,
+                    w_j: wj,
+                    shear: shear0,
+                });
+            }
+            let padded = batch.pad();
+            batch.hertz_mindlin(&mat, 0..padded, 1e-6);
+            assert!(sliding > 5, "the sample has sliding contacts ({sliding})");
+            for (k, w) in want.iter().enumerate() {
+                let got = batch.result(k);
+                for (g, w) in got.iter().zip(w) {
+                    let tol = 1e-9 * w.norm().max(1e-30);
+                    assert!((g - w).norm() <= tol, "contact {k}: {g:?} vs {w:?}");
+                }
+            }
+        }
+    }
+
+    /// Pair geometry from centre offsets: unit normal, overlap, half-overlap arms and R*.
+    #[test]
+    fn pair_geometry_of_two_touching_spheres() {
+        let mut batch = ContactBatch::default();
+        batch.push(&StagedContact {
+            n: Vector3::new(0.0, 3.0e-3, 4.0e-3),
+            overlap_m: 5.1e-3,
+            arm_i_m: 3.0e-3,
+            arm_j_m: 2.1e-3,
+            r_eff_m: 0.0,
+            m_eff_kg: 1.0,
+            dv: Vector3::zeros(),
+            w_i: Vector3::zeros(),
+            w_j: Vector3::zeros(),
+            shear: Vector3::zeros(),
+        });
+        let padded = batch.pad();
+        batch.pair_geometry(0..padded);
+        let b = &batch.blocks[0];
+        assert!((b.n[1][0] - 0.6).abs() < 1e-15 && (b.n[2][0] - 0.8).abs() < 1e-15);
+        assert!((b.overlap_m[0] - 1e-4).abs() < 1e-15);
+        assert!((b.arm_i_m[0] - 2.95e-3).abs() < 1e-15);
+        assert!((b.arm_j_m[0] - 2.05e-3).abs() < 1e-15);
+        assert!((b.r_eff_m[0] - 3.0e-3 * 2.1e-3 / 5.1e-3).abs() < 1e-15);
+    }
+}
