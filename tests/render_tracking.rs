@@ -157,10 +157,10 @@ fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
     h.iter().sum::<f64>() / h.len() as f64
 }
 
-/// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99,
-/// asserted as they stand (docs/tracking.md). Recall on this run: 0.995 bright, 0.983 dark
-/// (the previous realization of the same bed, before the batched DEM force loop changed the
-/// rounding, gave 0.997 / 0.993): dark is asserted at 0.98, short of the issue's 0.99.
+/// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99
+/// (docs/tracking.md). Recall on this run: 0.998 bright, 0.991 dark; on the previous
+/// realization of the same bed (before the batched DEM force loop changed the rounding)
+/// 0.999 / 0.996.
 fn check(polarity: &str, min_recall: f64) {
     let (dir, tracks) = render_and_track(polarity, &[]);
     let s = score_of(dir.path(), &tracks);
@@ -176,7 +176,7 @@ fn rendered_run_bright_is_tracked() {
 
 #[test]
 fn rendered_run_dark_is_tracked() {
-    check("dark", 0.98);
+    check("dark", 0.99);
 }
 
 /// Issue 7: θ from the tracks against θ from the run's wall layer (spheres touching the wall
@@ -191,7 +191,7 @@ fn rendered_run_dark_is_tracked() {
 /// wall are).
 ///
 /// Target 1 dB. On this loose moving bed (φ ≈ 0.3, direct θ ≈ −36 dB) every tracked bead
-/// gives +1.0 to +1.4 dB, the fully seen ones +1.2 to +1.3 dB (the previous realization of
+/// gives +1.1 to +1.4 dB, the fully seen ones +1.2 to +1.3 dB (the previous realization of
 /// the bed, before the batched DEM force loop: +1.4 to +1.8 and +0.9 to +1.0). The camera
 /// makes most of the gap, not the tracker (`scripts/theta-selection.py`, README "θ from
 /// images"): the tracked beads with their true velocities give +1.6, and a quarter to half

@@ -158,7 +158,7 @@ impl BeadModel {
     /// Smallest vote a real bead can have: a quarter of its rim at 8 noise σ of contrast.
     fn vote_floor(&self, params: &DetectParams) -> f32 {
         let contrast = (8.0 * self.noise).max(2.0 / 255.0);
-        (0.25 * VOTE_RING * params.radius()) as f32 * contrast
+        (0.2 * VOTE_RING * params.radius()) as f32 * contrast
     }
 
     /// Typical rim step (0–1 grey) of a bead, from the reference vote.
@@ -1201,8 +1201,39 @@ impl Workspace {
             out = self.behind_front_beads(img, model, params, t, out);
             self.second_chance(img, model, params, t, &cands, &mut out);
         }
+        self.drop_faint(&mut out, img.dim());
         out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
         out
+    }
+
+    /// Drops detections whose mass per disc pixel inside the picture is below
+    /// [`MIN_MASS_SHARE`] of the frame's median — as trackpy's `minmass`, but relative, so it
+    /// needs no setting. Beads, hidden or not, carry their disc's contrast (127–135 k in a
+    /// backlit 150-duo bed); what passes the shape tests with a fraction of it is a vote where
+    /// a bead's outline meets the tube wall (12–21 k).
+    fn drop_faint(&mut self, out: &mut Vec<Detection>, (h, w): (usize, usize)) {
+        if out.len() < 5 {
+            return;
+        }
+        let inside = |d: &Detection| {
+            let (ix, iy) = (d.x.round() as i32, d.y.round() as i32);
+            let n = self
+                .disc
+                .iter()
+                .filter(|&&(dx, dy)| {
+                    let (x, y) = (ix + dx, iy + dy);
+                    x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h
+                })
+                .count();
+            d.mass / n.max(1) as f64
+        };
+        let density: Vec<f64> = out.iter().map(inside).collect();
+        let mut sorted = density.clone();
+        let mid = sorted.len() / 2;
+        let (_, median, _) = sorted.select_nth_unstable_by(mid, f64::total_cmp);
+        let floor = MIN_MASS_SHARE * *median;
+        let mut keep = density.iter().map(|&m| m >= floor);
+        out.retain(|_| keep.next().unwrap_or(true));
     }
 
     /// Depth order: best matches first (nothing covers them); a bead overlapping one kept
@@ -1225,8 +1256,11 @@ impl Workspace {
                 kept.push(d);
                 continue;
             }
-            let m = self.fit_behind(img, model, t, (d.x, d.y), &front);
-            if let Some(m) = m.filter(|m| m.match_fraction >= params.min_match - BEHIND_SLACK) {
+            let m = self
+                .fit_behind(img, model, t, (d.x, d.y), &front)
+                .filter(|m| m.match_fraction >= params.min_match - BEHIND_SLACK)
+                .or_else(|| self.fit_behind_whole_only(img, model, params, t, (d.x, d.y), &kept));
+            if let Some(m) = m {
                 (d.x, d.y, d.match_fraction) = (m.x, m.y, m.match_fraction);
                 kept.push(d);
             }
@@ -1253,6 +1287,42 @@ impl Workspace {
             (front, r + 0.5),
             &mut self.fit,
         )
+    }
+
+    /// The fallback when a bead fails with every overlapping detection masked: the order by
+    /// match is unsure among beads that are all partly hidden (in backlit movies dark
+    /// covers dark, and each matches on ≈ 0.95), so mask only the beads seen whole (match ≥
+    /// [`WHOLE_MATCH`]); kept if it then matches on ≥ `min_match` and lands clear of every
+    /// detection. `None` when no overlapping detection is less than whole.
+    fn fit_behind_whole_only(
+        &mut self,
+        img: &Array2<f32>,
+        model: &BeadModel,
+        params: &DetectParams,
+        t: &BeadTemplate,
+        at: (f64, f64),
+        kept: &[Detection],
+    ) -> Option<TemplateFit> {
+        let r = model.rim_radius;
+        let near = |k: &&Detection| (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0;
+        if kept
+            .iter()
+            .filter(near)
+            .all(|k| k.match_fraction >= WHOLE_MATCH)
+        {
+            return None;
+        }
+        let whole: Vec<(f64, f64)> = kept
+            .iter()
+            .filter(near)
+            .filter(|k| k.match_fraction >= WHOLE_MATCH)
+            .map(|k| (k.x, k.y))
+            .collect();
+        let clear = params.min_separation * params.diameter_px;
+        self.fit_behind(img, model, t, at, &whole).filter(|m| {
+            m.match_fraction >= params.min_match
+                && kept.iter().all(|k| (k.x - m.x).hypot(k.y - m.y) >= clear)
+        })
     }
 
     /// Vote peaks that left no detection near them (their fit slid onto the nearer bead that
@@ -1286,14 +1356,16 @@ impl Workspace {
             if front.is_empty() {
                 continue;
             }
-            let Some(m) = self.fit_behind(img, model, t, (x, y), &front) else {
+            let m = self
+                .fit_behind(img, model, t, (x, y), &front)
+                .filter(|m| {
+                    m.match_fraction >= params.min_match
+                        && kept.iter().all(|k| (k.x - m.x).hypot(k.y - m.y) >= clear)
+                })
+                .or_else(|| self.fit_behind_whole_only(img, model, params, t, (x, y), kept));
+            let Some(m) = m else {
                 continue;
             };
-            if m.match_fraction < params.min_match
-                || kept.iter().any(|k| (k.x - m.x).hypot(k.y - m.y) < clear)
-            {
-                continue;
-            }
             let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
             kept.push(Detection {
                 x: m.x,
@@ -1318,6 +1390,12 @@ fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64,
             .map(|k| (k.x, k.y)),
     );
 }
+
+/// Least mass per disc pixel of a detection, as a share of the frame's median.
+const MIN_MASS_SHARE: f64 = 0.5;
+
+/// A detection matching on this share of its disc is seen whole: nothing hides it.
+const WHOLE_MATCH: f64 = 0.97;
 
 /// A vote peak this far (in diameters) from every detection gets a second chance.
 const ORPHAN_CLEAR: f64 = 0.35;
