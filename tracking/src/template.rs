@@ -186,8 +186,14 @@ impl BeadTemplate {
             s.jac.clear();
             disc = 0;
             let (x0, y0) = (cx.round() as i64, cy.round() as i64);
+            // The Huber passes only bring the fit near: every other pixel (a checkerboard)
+            // does that at half the cost; the Tukey passes, and the match, use them all.
+            let sparse = it < HUBER_ITERATIONS;
             for py in y0 - ri..=y0 + ri {
                 for px in x0 - ri..=x0 + ri {
+                    if sparse && (px + py) & 1 == 1 {
+                        continue;
+                    }
                     let (qx, qy) = (px as f64 - cx, py as f64 - cy);
                     if qx * qx + qy * qy > r * r {
                         continue;
