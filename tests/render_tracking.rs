@@ -1,5 +1,5 @@
-//! The tracker on movies the renderer makes from a simulation (issues 6 and 7): a short run of
-//! the embedded default case (60 duos, CFD-DEM) filmed by the high-speed camera (2496 × 216,
+//! The tracker on movies the renderer makes from a simulation (issues 6 and 7): a run of the
+//! embedded default case (60 duos, CFD-DEM, 1.3 s, the demo's) filmed by the high-speed camera (2496 × 216,
 //! ≈ 33 px beads, a dense 3-D bed of touching beads at every depth), bright and dark, tracked
 //! with `fluidbed track`, scored against the render's truth.csv with the synthetic tests'
 //! scorer (a detection matches the nearest truth bead within 0.3 d; recall, RMS and links over
@@ -17,9 +17,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// The run: settling shortened to 0.2 s and the inlet ramp to 0.1 s (the demo's are 0.3 s),
-/// 0.7 s in all: the beads fall, land and move in the flow. 13 cells across, as the demo
-/// case (9 lock the bed: the wall layer then barely moves, θ ≈ −50 to −78 dB depending on
+/// The run: the default case as the demo runs it — 0.3 s settling, 0.3 s inlet ramp, 1.3 s in
+/// all: the beads fall, land, and move in the flow for 0.7 s (a shorter run, settling 0.2 s,
+/// ramp 0.1 s, 0.7 s, left θ in the transient after the ramp: tracked − direct 1.1–1.4 dB
+/// where this run gives 0.6–0.8). 13 cells across, as the demo case (9 lock the bed: the wall layer then barely moves, θ ≈ −50 to −78 dB depending on
 /// tiny changes of the forces — below the tracker's noise floor of ≈ −48 dB, so no
 /// comparison); set here too so the test keeps its bed if the demo's grid changes.
 fn run_dir() -> &'static Path {
@@ -35,12 +36,6 @@ fn run_dir() -> &'static Path {
             "--out",
             run.to_str().expect("path"),
             "--quiet",
-            "--set",
-            "time.end_s=0.7",
-            "--set",
-            "time.settle_s=0.2",
-            "--set",
-            "fluid.ramp_s=0.1",
             "--set",
             "cfd.cells_across=13",
         ]);
@@ -182,7 +177,7 @@ fn rendered_run_dark_is_tracked() {
 /// Issue 7: θ from the tracks against θ from the run's wall layer (spheres touching the wall
 /// on the camera's side, their simulated velocities), over the frame-bins both have (the
 /// tracker also sees beads a little inside the wall layer, in bins the wall layer does not
-/// reach), from 0.4 s, once the bed has landed (before, the beads the camera sees — every
+/// reach), from 0.6 s, once settling and ramp are over (before, the beads the camera sees — every
 /// bead at least half visible, the wall layer and the ones seen between them — fall
 /// differently from the wall layer alone, by up to 15 dB a frame, which no tracker can
 /// change). Movies: dark (backlit), bright, and bright with the beads shadowing each other
@@ -190,20 +185,19 @@ fn rendered_run_dark_is_tracked() {
 /// and with `--min-visible 0.95` (the beads nothing hides, as grains in contact with the
 /// wall are).
 ///
-/// Target 1 dB. On this loose moving bed (φ ≈ 0.3, direct θ ≈ −36 dB) every tracked bead
-/// gives +1.1 to +1.4 dB, the fully seen ones +1.2 to +1.3 dB (the previous realization of
-/// the bed, before the batched DEM force loop: +1.4 to +1.8 and +0.9 to +1.0). The camera
-/// makes most of the gap, not the tracker (`scripts/theta-selection.py`, README "θ from
-/// images"): the tracked beads with their true velocities give +1.6, and a quarter to half
-/// of the beads the camera sees do not touch the wall — seen through the gaps of the loose
-/// wall layer, they move more. Bounds: 2 dB for every bead, 1.5 dB for the fully seen ones.
-/// The issue's 1 dB is not met on every bed.
+/// Target 1 dB, asserted. On this loose moving bed (φ ≈ 0.3, direct θ ≈ −38 dB) every
+/// tracked bead gives +0.56 to +0.84 dB, the fully seen ones +0.57 to +0.63 dB. The gap is
+/// the camera's, not the tracker's (`scripts/theta-selection.py`, README "θ from images"):
+/// part of the beads the camera sees do not touch the wall — seen through the gaps of the
+/// loose wall layer, they move more. It depends on the realization of the bed: the previous
+/// one (before the batched DEM force loop changed the rounding) gave +1.53 dB for every
+/// bead and +1.00 for the fully seen ones, bright with shadows, over the same window.
 ///
 /// Also issue 7: the bed height from the beads seen (theta's bed.csv) against the
 /// simulation's bed.csv, mean over the same window: within one bead diameter.
 #[test]
 fn tracked_theta_matches_direct_on_the_wall_layer() {
-    let from_s = 0.4;
+    let from_s = 0.6;
     let (direct, _) = theta_analysis(run_dir(), from_s);
     let run_h = mean_bed_height(&run_dir().join("bed.csv"), from_s);
     // Mean tracked − direct 10 log θ over the frame-bins both have.
@@ -247,9 +241,9 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
             &theta_analysis(&seen, from_s).0,
             &format!("{movie}, --min-visible 0.95"),
         );
-        assert!(all.abs() <= 2.0, "{movie}: tracked − direct = {all} dB");
+        assert!(all.abs() <= 1.0, "{movie}: tracked − direct = {all} dB");
         assert!(
-            fully_seen.abs() <= 1.5,
+            fully_seen.abs() <= 1.0,
             "{movie}, fully seen beads: tracked − direct = {fully_seen} dB"
         );
         assert!(
