@@ -209,7 +209,7 @@ impl BeadModel {
             for (f, cs) in frames.iter().zip(centres.iter_mut()) {
                 *cs = cs
                     .iter()
-                    .filter_map(|&c| t.fit(f, c, self.noise, 2.0, (&[], 0.0), &mut s))
+                    .filter_map(|&c| t.fit(f, c, self.noise, 2.0, (&[], 0.0), &mut s).ok())
                     .filter(|m| m.match_fraction >= 0.9)
                     .map(|m| (m.x, m.y))
                     .collect();
@@ -1153,7 +1153,7 @@ impl Workspace {
                 };
                 let start = rim.map_or((x, y), |d| (d.x, d.y));
                 let fit_from = |at, fit: &mut FitScratch| {
-                    t.fit_or_heading(img, at, model.noise, TEMPLATE_MOVE_PX, (&[], 0.0), fit)
+                    t.fit(img, at, model.noise, TEMPLATE_MOVE_PX, (&[], 0.0), fit)
                 };
                 let (m, rim) = match fit_from(start, &mut fit) {
                     Ok(m) => (m, rim),
@@ -1287,6 +1287,7 @@ impl Workspace {
             (front, r + 0.5),
             &mut self.fit,
         )
+        .ok()
     }
 
     /// The fallback when a bead fails with every overlapping detection masked: the order by

@@ -142,26 +142,12 @@ impl BeadTemplate {
         (val, gx, gy)
     }
 
-    /// Fits the template to the bead near `start` in `img`; `None` when the fit diverges or
-    /// moves more than `max_move_px`. `noise` is the frames' noise σ (0–1 grey). Pixels
-    /// within `front.1` px of a centre in `front.0` (beads in front of this one) are not
-    /// fitted and count as unmatched.
+    /// Fits the template to the bead near `start` in `img`. `noise` is the frames' noise σ
+    /// (0–1 grey). Pixels within `front.1` px of a centre in `front.0` (beads in front of
+    /// this one) are not fitted and count as unmatched. Fails with `Err(Some(p))` when the fit
+    /// leaves the circle of `max_move_px` heading for `p` (a bead there, not at `start`), with
+    /// `Err(None)` when it diverges.
     pub fn fit(
-        &self,
-        img: &Array2<f32>,
-        start: (f64, f64),
-        noise: f32,
-        max_move_px: f64,
-        front: (&[(f64, f64)], f64),
-        s: &mut FitScratch,
-    ) -> Option<TemplateFit> {
-        self.fit_or_heading(img, start, noise, max_move_px, front, s)
-            .ok()
-    }
-
-    /// [`Self::fit`], telling why it failed: `Err(Some(p))` when it left the allowed
-    /// circle heading for `p` (a bead there, not at `start`), `Err(None)` otherwise.
-    pub fn fit_or_heading(
         &self,
         img: &Array2<f32>,
         start: (f64, f64),
