@@ -53,7 +53,7 @@ pub struct TemplateFit {
 #[derive(Default)]
 pub struct FitScratch {
     res: Vec<f32>,
-    jac: Vec<[f32; 4]>,
+    jac: Vec<[f32; 3]>,
 }
 
 /// Bilinear sample of an image; `None` outside it.
@@ -124,24 +124,6 @@ impl BeadTemplate {
         })
     }
 
-    /// Template value and gradient (per px) at offset (qx, qy) from the centre.
-    #[inline]
-    fn eval(&self, qx: f64, qy: f64) -> (f32, f32, f32) {
-        let u = (qx + self.half_px) / STEP;
-        let v = (qy + self.half_px) / STEP;
-        let max = (self.n - 2) as f64;
-        let (u, v) = (u.clamp(0.0, max), v.clamp(0.0, max));
-        let (iu, iv) = (u as usize, v as usize);
-        let (fu, fv) = ((u - iu as f64) as f32, (v - iv as f64) as f32);
-        let t = &self.values;
-        let o = iv * self.n + iu;
-        let (a, b, c, d) = (t[o], t[o + 1], t[o + self.n], t[o + self.n + 1]);
-        let val = (1.0 - fv) * (a + fu * (b - a)) + fv * (c + fu * (d - c));
-        let gx = ((1.0 - fv) * (b - a) + fv * (d - c)) / STEP as f32;
-        let gy = ((c - a) + fu * ((d - c) - (b - a))) / STEP as f32;
-        (val, gx, gy)
-    }
-
     /// Fits the template to the bead near `start` in `img`. `noise` is the frames' noise σ
     /// (0–1 grey). Pixels within `front.1` px of a centre in `front.0` (beads in front of
     /// this one) are not fitted and count as unmatched. Fails with `Err(Some(p))` when the fit
@@ -175,30 +157,55 @@ impl BeadTemplate {
             // The Huber passes only bring the fit near: every other pixel (a checkerboard)
             // does that at half the cost; the Tukey passes, and the match, use them all.
             let sparse = it < HUBER_ITERATIONS;
+            // Template coordinates u = (px − cx + half) / STEP: with STEP = ½ px, u = 2 px +
+            // u0, so the bilinear weights are the same for every pixel of the fit (no clamp:
+            // the fit disc lies 1.8 px inside the template).
+            let (u0, v0) = ((self.half_px - cx) / STEP, (self.half_px - cy) / STEP);
+            let (iu0, iv0) = (u0.floor(), v0.floor());
+            let (fu, fv) = ((u0 - iu0) as f32, (v0 - iv0) as f32);
+            let (iu0, iv0) = (iu0 as i64, iv0 as i64);
+            let n = self.n as i64;
+            let (ga, gb) = (a as f32, b as f32);
             for py in y0 - ri..=y0 + ri {
-                for px in x0 - ri..=x0 + ri {
+                let qy = py as f64 - cy;
+                let span2 = r * r - qy * qy;
+                if span2 < 0.0 {
+                    continue;
+                }
+                // The disc's pixels on this row: |px − cx| ≤ √(r² − qy²).
+                let half_w = span2.sqrt();
+                let lo = ((cx - half_w).ceil() as i64).max(x0 - ri);
+                let hi = ((cx + half_w).floor() as i64).min(x0 + ri);
+                if hi < lo {
+                    continue;
+                }
+                let inside_row = py >= 0 && py < h as i64;
+                let row_v = 2 * py + iv0;
+                for px in lo..=hi {
                     if sparse && (px + py) & 1 == 1 {
                         continue;
                     }
-                    let (qx, qy) = (px as f64 - cx, py as f64 - cy);
-                    if qx * qx + qy * qy > r * r {
-                        continue;
-                    }
                     disc += 1;
-                    if px < 0 || py < 0 || px >= w as i64 || py >= h as i64 {
+                    if !inside_row || px < 0 || px >= w as i64 {
                         continue;
                     }
                     let (fx, fy) = (px as f64, py as f64);
-                    if front
-                        .iter()
-                        .any(|&(ox, oy)| (fx - ox) * (fx - ox) + (fy - oy) * (fy - oy) < front_r2)
+                    if !front.is_empty()
+                        && front.iter().any(|&(ox, oy)| {
+                            (fx - ox) * (fx - ox) + (fy - oy) * (fy - oy) < front_r2
+                        })
                     {
                         continue;
                     }
-                    let (t, tx, ty) = self.eval(qx, qy);
-                    let m = a as f32 * t + b as f32;
-                    s.res.push(img[[py as usize, px as usize]] - m);
-                    s.jac.push([-(a as f32) * tx, -(a as f32) * ty, t, 1.0]);
+                    let o = (row_v * n + 2 * px + iu0) as usize;
+                    let vals = &self.values;
+                    let (ta, tb, tc, td) =
+                        (vals[o], vals[o + 1], vals[o + self.n], vals[o + self.n + 1]);
+                    let t = (1.0 - fv) * (ta + fu * (tb - ta)) + fv * (tc + fu * (td - tc));
+                    let tx = ((1.0 - fv) * (tb - ta) + fv * (td - tc)) / STEP as f32;
+                    let ty = ((tc - ta) + fu * ((td - tc) - (tb - ta))) / STEP as f32;
+                    s.res.push(img[[py as usize, px as usize]] - (ga * t + gb));
+                    s.jac.push([-ga * tx, -ga * ty, t]);
                 }
             }
             if s.res.len() < 20 {
@@ -230,13 +237,20 @@ impl BeadTemplate {
                     continue;
                 }
                 let wgt = f64::from(wgt);
-                // The normal matrix is symmetric: its upper triangle, mirrored below.
-                for p in 0..4 {
-                    g[p] += wgt * f64::from(j[p]) * f64::from(*res);
-                    for q in p..4 {
-                        m[p][q] += wgt * f64::from(j[p]) * f64::from(j[q]);
+                // The normal matrix is symmetric: its upper triangle, mirrored below. The
+                // offset's Jacobian entry is 1, so its row is the weighted sums alone.
+                let jf = [f64::from(j[0]), f64::from(j[1]), f64::from(j[2])];
+                let wr = wgt * f64::from(*res);
+                for p in 0..3 {
+                    g[p] += wr * jf[p];
+                    let wj = wgt * jf[p];
+                    for q in p..3 {
+                        m[p][q] += wj * jf[q];
                     }
+                    m[p][3] += wj;
                 }
+                g[3] += wr;
+                m[3][3] += wgt;
             }
             (m[1][0], m[2][0], m[3][0]) = (m[0][1], m[0][2], m[0][3]);
             (m[2][1], m[3][1], m[3][2]) = (m[1][2], m[1][3], m[2][3]);
