@@ -133,6 +133,9 @@ pub struct DemState {
     /// Mass of each sphere's body (kg), refreshed at every neighbour rebuild.
     #[serde(skip)]
     sphere_mass: Vec<f64>,
+    /// m* = m_i m_j / (m_i + m_j) of each listed pair (kg), refreshed with the list.
+    #[serde(skip)]
+    pair_m_eff: Vec<f64>,
     /// Worker threads when `params.threads > 1` (started again after a resume).
     #[serde(skip)]
     team: Option<Arc<SpinTeam>>,
@@ -160,6 +163,7 @@ impl DemState {
             steps_origin: 0,
             scratch: Vec::new(),
             sphere_mass: Vec::new(),
+            pair_m_eff: Vec::new(),
             team: None,
             wall_force_sum: [Vector3::zeros(); WALLS],
             wall_force_steps: 0,
@@ -308,6 +312,22 @@ impl DemState {
             &self.spheres.body,
             dom,
         );
+        self.refresh_pair_m_eff();
+    }
+
+    /// Effective mass of each listed pair: one division per pair and rebuild instead of
+    /// per contact and step.
+    fn refresh_pair_m_eff(&mut self) {
+        let (nl, m) = (&self.neighbors, &self.sphere_mass);
+        self.pair_m_eff.clear();
+        for i in 0..nl.start.len().saturating_sub(1) {
+            let mi = m[i];
+            self.pair_m_eff
+                .extend(nl.partner[nl.start[i]..nl.start[i + 1]].iter().map(|&j| {
+                    let mj = m[j as usize];
+                    mi * mj * (1.0 / (mi + mj))
+                }));
+        }
     }
 
     /// First half of velocity Verlet for every body, then its spheres' positions and
@@ -448,6 +468,9 @@ impl DemState {
         if self.sphere_mass.len() != n {
             self.refresh_sphere_mass();
         }
+        if self.pair_m_eff.len() != self.neighbors.partner.len() {
+            self.refresh_pair_m_eff();
+        }
         let threads = self.params.threads.max(1);
         if self.scratch.len() != threads {
             self.scratch = vec![ForceScratch::default(); threads];
@@ -476,6 +499,7 @@ impl DemState {
         let ctx = ForceContext {
             params: &self.params,
             sphere_mass: &self.sphere_mass,
+            pair_m_eff: &self.pair_m_eff,
             omega: &self.bodies.omega,
             sph_body: &self.spheres.body,
             radius: &self.spheres.radius,
@@ -753,6 +777,8 @@ struct ForceContext<'a> {
     params: &'a DemParams,
     /// Mass of each sphere's body (kg).
     sphere_mass: &'a [f64],
+    /// Effective mass of each listed pair (kg).
+    pair_m_eff: &'a [f64],
     omega: &'a [Vector3<f64>],
     sph_body: &'a [u32],
     radius: &'a [f64],
@@ -784,7 +810,6 @@ impl ForceContext<'_> {
         for i in lo..hi {
             let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
             let wi = self.omega[self.sph_body[i] as usize];
-            let mi = self.sphere_mass[i];
             for k in self.start[i]..self.start[i + 1] {
                 let j = self.partner[k] as usize;
                 let d = self.pos[j] - pi;
@@ -794,7 +819,6 @@ impl ForceContext<'_> {
                     shear[k - pair_base] = Vector3::zeros();
                     continue;
                 }
-                let mj = self.sphere_mass[j];
                 // Staged raw; `pair_geometry` turns offset and radii into n, δ, arms, R*.
                 batch.push(&StagedContact {
                     n: d,
@@ -802,7 +826,7 @@ impl ForceContext<'_> {
                     arm_i_m: ri,
                     arm_j_m: rj,
                     r_eff_m: 0.0,
-                    m_eff_kg: mi * mj * (1.0 / (mi + mj)),
+                    m_eff_kg: self.pair_m_eff[k],
                     dv: self.vel[j] - vi,
                     w_i: wi,
                     w_j: self.omega[self.sph_body[j] as usize],
