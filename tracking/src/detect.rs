@@ -1305,25 +1305,17 @@ impl Workspace {
         kept: &[Detection],
     ) -> Option<TemplateFit> {
         let r = model.rim_radius;
-        let near = |k: &&Detection| (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0;
-        if kept
-            .iter()
-            .filter(near)
-            .all(|k| k.match_fraction >= WHOLE_MATCH)
-        {
+        let near: Vec<&Detection> = kept.iter().filter(|k| overlaps(k, at, r)).collect();
+        if near.iter().all(|k| k.match_fraction >= WHOLE_MATCH) {
             return None;
         }
-        let whole: Vec<(f64, f64)> = kept
+        let whole: Vec<(f64, f64)> = near
             .iter()
-            .filter(near)
             .filter(|k| k.match_fraction >= WHOLE_MATCH)
             .map(|k| (k.x, k.y))
             .collect();
-        let clear = params.min_separation * params.diameter_px;
-        self.fit_behind(img, model, t, at, &whole).filter(|m| {
-            m.match_fraction >= params.min_match
-                && kept.iter().all(|k| (k.x - m.x).hypot(k.y - m.y) >= clear)
-        })
+        self.fit_behind(img, model, t, at, &whole)
+            .filter(|m| m.match_fraction >= params.min_match && lands_clear(kept, m, params))
     }
 
     /// Vote peaks that left no detection near them (their fit slid onto the nearer bead that
@@ -1340,7 +1332,6 @@ impl Workspace {
         kept: &mut Vec<Detection>,
     ) {
         let r = model.rim_radius;
-        let clear = params.min_separation * params.diameter_px;
         let mut orphans: Vec<(f64, f64, f32)> = cands
             .iter()
             .copied()
@@ -1359,10 +1350,7 @@ impl Workspace {
             }
             let m = self
                 .fit_behind(img, model, t, (x, y), &front)
-                .filter(|m| {
-                    m.match_fraction >= params.min_match
-                        && kept.iter().all(|k| (k.x - m.x).hypot(k.y - m.y) >= clear)
-                })
+                .filter(|m| m.match_fraction >= params.min_match && lands_clear(kept, m, params))
                 .or_else(|| self.fit_behind_whole_only(img, model, params, t, (x, y), kept));
             let Some(m) = m else {
                 continue;
@@ -1381,15 +1369,26 @@ impl Workspace {
     }
 }
 
+/// Whether detection `k`'s disc (radius `r`) overlaps that of a bead at `at` by over a pixel.
+fn overlaps(k: &Detection, at: (f64, f64), r: f64) -> bool {
+    (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0
+}
+
 /// Centres of the detections of `kept` whose discs (radius `r`) overlap a bead at `at`:
 /// the nearer beads that may hide it, into `front`.
 fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64, f64)>) {
     front.clear();
     front.extend(
         kept.iter()
-            .filter(|k| (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0)
+            .filter(|k| overlaps(k, at, r))
             .map(|k| (k.x, k.y)),
     );
+}
+
+/// Whether fit `m` lands at least the minimum separation from every detection of `kept`.
+fn lands_clear(kept: &[Detection], m: &TemplateFit, params: &DetectParams) -> bool {
+    let clear = params.min_separation * params.diameter_px;
+    kept.iter().all(|k| (k.x - m.x).hypot(k.y - m.y) >= clear)
 }
 
 /// Least mass per disc pixel of a detection, as a share of the frame's median.

@@ -79,8 +79,9 @@ pub struct ContactForce {
     pub rolling_torque: Vector3<f64>,
 }
 
-/// Hertz–Mindlin force for one step; updates the tangential history `shear` (m).
-#[inline(always)]
+/// Hertz–Mindlin force for one step; updates the tangential history `shear` (m). The force
+/// loop runs the same model on many contacts at once (`contact_batch`); this one-contact
+/// form is its reference.
 pub fn hertz_mindlin(
     mat: &ContactMaterial,
     c: &ContactInput,
@@ -89,20 +90,6 @@ pub fn hertz_mindlin(
 ) -> ContactForce {
     let sqrt_rd = (c.r_eff_m * c.overlap_m).sqrt();
     let sqrt_sn_m = (2.0 * mat.y_eff_pa * sqrt_rd * c.m_eff_kg).sqrt();
-    hertz_mindlin_with_roots(mat, c, sqrt_rd, sqrt_sn_m, shear, dt_s)
-}
-
-/// [`hertz_mindlin`] with its two square roots given: √(R* δ_n) and √(S_n m*). The pair loop
-/// computes them for all contacts in one vectorisable pass, off the latency chain.
-#[inline(always)]
-pub fn hertz_mindlin_with_roots(
-    mat: &ContactMaterial,
-    c: &ContactInput,
-    sqrt_rd: f64,
-    sqrt_sn_m: f64,
-    shear: &mut Vector3<f64>,
-    dt_s: f64,
-) -> ContactForce {
     let n = c.normal;
     let s_n = 2.0 * mat.y_eff_pa * sqrt_rd;
     let s_t = 8.0 * mat.g_eff_pa * sqrt_rd;

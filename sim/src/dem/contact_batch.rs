@@ -77,6 +77,17 @@ const IDLE: StagedContact = StagedContact {
     shear: Vector3::new(0.0, 0.0, 0.0),
 };
 
+/// What the pair-geometry pass is handed for a material: it reads none.
+const GEOMETRY_ONLY: ContactMaterial = ContactMaterial {
+    y_eff_pa: 0.0,
+    g_eff_pa: 0.0,
+    beta: 0.0,
+    friction: 0.0,
+    rolling_friction: 0.0,
+    damping: 0.0,
+    gamma_t_over_n: 0.0,
+};
+
 #[inline(always)]
 fn put(v: &mut [Lanes; 3], l: usize, x: Vector3<f64>) {
     v[0][l] = x.x;
@@ -152,8 +163,7 @@ impl ContactBatch {
     /// r_i + r_j, arms = r_i, r_j) into unit normal, overlap, lever arms and R*. `range`
     /// starts at a block boundary and its last block is padded.
     pub fn pair_geometry(&mut self, range: std::ops::Range<usize>) {
-        let unused = ContactMaterial::new(1.0, 0.0, 0.5, 0.0, 0.0);
-        dispatch::<0>(self.blocks_of(range), &unused, 0.0);
+        dispatch::<0>(self.blocks_of(range), &GEOMETRY_ONLY, 0.0);
     }
 
     /// Runs Hertz–Mindlin with material `mat` on the blocks covering `range`.
