@@ -227,10 +227,10 @@ fn bad_resumes_exit_2_with_a_clear_message() {
     );
     std::fs::write(run.join("checkpoint/state.bin"), b"garbage").unwrap();
     fails(&["simulate", "--resume", r], "not a fluidbed checkpoint");
-    // A checkpoint of the previous format (before the multigrid pressure operator).
-    std::fs::write(run.join("checkpoint/state.bin"), b"fluidbed-ckpt-3\n...").unwrap();
+    // A checkpoint of the previous format (before `cfd.fluid_sampling`).
+    std::fs::write(run.join("checkpoint/state.bin"), b"fluidbed-ckpt-4\n...").unwrap();
     fails(
         &["simulate", "--resume", r],
-        "expected the header \"fluidbed-ckpt-4\"",
+        "expected the header \"fluidbed-ckpt-5\"",
     );
 }

@@ -221,8 +221,27 @@ pub struct Cfd {
     /// Floor of the void fraction (CFDEM `alphaMin`).
     pub void_fraction_min: f64,
     /// Big-particle void fraction: a sphere's volume is spread over the cells within
-    /// r · spread_porosity^(1/3) of its centre. CFDEM's example: 5.
+    /// r · spread_porosity^(1/3) of its centre. CFDEM's example: 5 (the paper does not give
+    /// its value). A lone sphere reads ε ≈ 1 − 1/spread_porosity. On the paper's grid, 5
+    /// keeps duo150 at 0.137 m/s packed (its top layers get half their weight in fluid force
+    /// and lock the bed under them); 2 fluidizes it for 10 s before it locks (README,
+    /// "Spreading and sampling").
     pub spread_porosity: f64,
+    /// Where a sphere reads the fluid (ε, u_f, ∇p, Du/Dt, ν∇²u) for its forces: `spread`,
+    /// the mean over the cells its volume is spread on (default); `centre`, the cell holding
+    /// its centre (CFDEM's force models with `interpolation false`).
+    pub fluid_sampling: FluidSampling,
+}
+
+/// The cells a sphere reads the fluid from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FluidSampling {
+    /// The mean over the cells the sphere's volume is spread on (big-particle region).
+    #[default]
+    Spread,
+    /// The cell holding the sphere's centre (CFDEM's `cellIDs` lookup, interpolation off).
+    Centre,
 }
 
 impl Default for Cfd {
@@ -233,6 +252,7 @@ impl Default for Cfd {
             pressure_tolerance: 1.0e-6,
             void_fraction_min: 0.1,
             spread_porosity: 5.0,
+            fluid_sampling: FluidSampling::Spread,
         }
     }
 }

@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 
 /// First bytes of a checkpoint file: format name and version (raised whenever the state
 /// layout changes: 2 added `cfd.spread_porosity`, 3 the added mass and viscous force, 4 the
-/// multigrid hierarchy of the pressure operator).
-const MAGIC: &[u8; 16] = b"fluidbed-ckpt-4\n";
+/// multigrid hierarchy of the pressure operator, 5 `cfd.fluid_sampling`).
+const MAGIC: &[u8; 16] = b"fluidbed-ckpt-5\n";
 
 /// What a checkpoint holds.
 #[derive(Debug, Clone, Serialize, Deserialize)]

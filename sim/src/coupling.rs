@@ -10,9 +10,12 @@
 //! force V ρ_f ν ∇²u (`viscForce`); added mass C ρ_f V (Du/Dt − dv/dt) (`virtualMassForce`):
 //! the fluid-acceleration part Du/Dt = ∂u/∂t + (u·∇)u here, the particle part by the DEM's
 //! added-mass factor 1 + C ρ_f/ρ_p (LIGGGHTS `CAddRhoFluid`). Only the drag acts back on the
-//! fluid, as in CFDEM's implicit coupling.
+//! fluid, as in CFDEM's implicit coupling. A sphere reads the fluid (ε, u_f, ∇p and the
+//! accelerations) as the mean over its spread cells, or from its centre cell as CFDEM's force
+//! models with `interpolation false` (`cfd.fluid_sampling`); the mean keeps −V∇p summed over
+//! the spheres equal to the fluid's ∫(1 − ε)∇p.
 
-use crate::case::Case;
+use crate::case::{Case, FluidSampling};
 use crate::cfd::flow::{Flow, FlowParams};
 use crate::cfd::grid::PipeGrid;
 use crate::cfd::pressure::SolveStats;
@@ -33,6 +36,8 @@ pub struct Coupling {
     added_mass: f64,
     /// Whether the viscous-stress force acts.
     viscous_force: bool,
+    /// The cells a sphere reads the fluid from.
+    sampling: FluidSampling,
     /// Drag coefficient β (kg/s) and fluid velocity per sphere, held between exchanges.
     beta: Vec<f64>,
     u_fluid: Vec<Vector3<f64>>,
@@ -70,6 +75,7 @@ impl Coupling {
             mu_f: case.fluid.viscosity,
             added_mass: case.fluid.added_mass_coefficient,
             viscous_force: case.fluid.viscous_force,
+            sampling: case.cfd.fluid_sampling,
             beta: Vec::new(),
             u_fluid: Vec::new(),
             static_force: Vec::new(),
@@ -97,11 +103,18 @@ impl Coupling {
         for k in 0..n {
             let cells = self.void_fraction.cells_of(k);
             let inv = 1.0 / cells.len().max(1) as f64;
+            // The cells this sphere reads the fluid from, each with weight 1/len.
+            let centre = [self.void_fraction.centre_of(k)];
+            let seen: &[u32] = match self.sampling {
+                FluidSampling::Spread => cells,
+                FluidSampling::Centre => &centre,
+            };
+            let inv_seen = 1.0 / seen.len().max(1) as f64;
             let mut eps = 0.0;
             let mut uf = Vector3::zeros();
             let mut grad = Vector3::zeros();
             let mut accel = Vector3::zeros();
-            for &c in cells {
+            for &c in seen {
                 let c = c as usize;
                 eps += self.void_fraction.eps[c];
                 uf += Vector3::from(self.flow.cell_velocity(c));
@@ -110,8 +123,8 @@ impl Coupling {
                     + Vector3::from(viscous_accel[c]);
             }
             // CFDEM clamps the drag's void fraction to [0.3, 1].
-            let eps = (eps * inv).clamp(0.3, 1.0);
-            uf *= inv;
+            let eps = (eps * inv_seen).clamp(0.3, 1.0);
+            uf *= inv_seen;
             let d = 2.0 * s.radius[k];
             let ur = (uf - s.vel[k]).norm();
             let re = (self.rho_f * d * eps * ur / self.mu_f).max(1e-6);
@@ -129,7 +142,7 @@ impl Coupling {
             let vol = std::f64::consts::PI * d * d * d / 6.0;
             // −V ∇p (p = ρ × kinematic pressure), buoyancy ρ_f V g, and ρ_f V (C Du/Dt + ν∇²u).
             self.static_force[k] =
-                (accel * inv - grad * inv - dem.params.gravity) * (vol * self.rho_f);
+                (accel * inv_seen - grad * inv_seen - dem.params.gravity) * (vol * self.rho_f);
             for &c in cells {
                 let c = c as usize;
                 ksl[c] += beta * inv / (self.rho_f * vcell);

@@ -87,34 +87,41 @@ fn a_lone_sphere_settles_at_the_drag_curve_terminal_velocity() {
     // (2 d), where the sphere's own volume leaves ε ≈ 0.94 in its cell and Di Felice's
     // ε^(2−χ) adds ≈ 10 % drag (u_t ≈ 4 % low). On 6 mm cells the sphere covers two cells
     // and sees ε = 0.87: 0.396 m/s (−13 %); on cells smaller than the sphere the big-particle
-    // spreading gives ε ≈ 1 − 1/spread_porosity = 0.8 — the method's lone-particle limit.
+    // spreading gives ε ≈ 1 − 1/spread_porosity (0.8 at the default 5) — the method's lone-particle limit.
     let case_text = "[pipe]\ndiameter_m = 0.06\nlength_m = 0.4\n[particles]\nshape = \"sphere\"\ncount = 1\ninsert_z_min_m = 0.35\ninsert_z_max_m = 0.37\n[cfd]\ncells_across = 6\n[time]\nsettle_s = 2.0\nend_s = 2.0\n";
-    let case = parse_case(case_text, "terminal.toml", &[]).unwrap();
-    let mut sim = Simulation::new(&case, 1).unwrap();
-    let chunk = (0.01 / case.time.dem_dt_s).round() as u64;
-    let mut speeds = Vec::new();
-    while sim.dem.time_s < 0.6 && sim.dem.bodies.pos[0].z > 0.03 {
-        sim.advance(chunk);
-        speeds.push(-sim.dem.bodies.vel[0].z);
+    // Both ways of reading the fluid (the spread cells' mean, the centre cell) must give it.
+    for sampling in ["spread", "centre"] {
+        let set = [format!("cfd.fluid_sampling={sampling}")];
+        let case = parse_case(case_text, "terminal.toml", &set).unwrap();
+        let mut sim = Simulation::new(&case, 1).unwrap();
+        let chunk = (0.01 / case.time.dem_dt_s).round() as u64;
+        let mut speeds = Vec::new();
+        while sim.dem.time_s < 0.6 && sim.dem.bodies.pos[0].z > 0.03 {
+            sim.advance(chunk);
+            speeds.push(-sim.dem.bodies.vel[0].z);
+        }
+        // Mean over the last 0.1 s (the speed has levelled off after ≈ 4 relaxation times).
+        let last = &speeds[speeds.len().saturating_sub(10)..];
+        let u_t = last.iter().sum::<f64>() / last.len() as f64;
+        let spread = last.iter().fold(0.0_f64, |m, v| m.max((v - u_t).abs()));
+        println!(
+            "{sampling}: terminal velocity {u_t:.4} m/s (± {spread:.4} over the last 0.1 s) after {:.2} s, drag curve 0.454",
+            sim.dem.time_s
+        );
+        let fl = sim.fluid.as_ref().unwrap();
+        let cells = fl.void_fraction.cells_of(0);
+        let eps_seen = cells
+            .iter()
+            .map(|&c| fl.void_fraction.eps[c as usize])
+            .sum::<f64>()
+            / cells.len() as f64;
+        println!("void fraction seen by the sphere: {eps_seen:.3}");
+        assert!(
+            (u_t / 0.454 - 1.0).abs() < 0.10,
+            "{sampling}: u_t = {u_t} m/s"
+        );
+        assert!(spread < 0.02 * u_t, "still accelerating: {speeds:?}");
     }
-    // Mean over the last 0.1 s (the speed has levelled off after ≈ 4 relaxation times).
-    let last = &speeds[speeds.len().saturating_sub(10)..];
-    let u_t = last.iter().sum::<f64>() / last.len() as f64;
-    let spread = last.iter().fold(0.0_f64, |m, v| m.max((v - u_t).abs()));
-    println!(
-        "terminal velocity {u_t:.4} m/s (± {spread:.4} over the last 0.1 s) after {:.2} s, drag curve 0.454",
-        sim.dem.time_s
-    );
-    let fl = sim.fluid.as_ref().unwrap();
-    let cells = fl.void_fraction.cells_of(0);
-    let eps_seen = cells
-        .iter()
-        .map(|&c| fl.void_fraction.eps[c as usize])
-        .sum::<f64>()
-        / cells.len() as f64;
-    println!("void fraction seen by the sphere: {eps_seen:.3}");
-    assert!((u_t / 0.454 - 1.0).abs() < 0.10, "u_t = {u_t} m/s");
-    assert!(spread < 0.02 * u_t, "still accelerating: {speeds:?}");
 }
 
 /// Time means over `samples` intervals of `every` DEM steps of Δp A (at the interval's end),

@@ -2,6 +2,7 @@
 //! water flows through them; the pressure drop inside the bed is compared with Ergun's law at
 //! the bed's own void fraction.
 
+use fluidbed_sim::bed::BedMeasure;
 use fluidbed_sim::case_file::parse_case;
 use fluidbed_sim::coupling::Coupling;
 use fluidbed_sim::drag::di_felice_force;
@@ -35,11 +36,14 @@ fn di_felice_pa_m(u: f64, eps: f64, d: f64, rho: f64, mu: f64) -> f64 {
 #[test]
 fn fixed_packed_bed_pressure_drop_follows_ergun() {
     // The paper's pipe (5.3 d) packs single spheres loosely (ε ≈ 0.5 in the bulk), where Di
-    // Felice's closure itself sits 12–25 % below Ergun at these Re_p (48–190). So two checks:
-    // the solver reproduces its closure's uniform-bed prediction within 10 % (the void
-    // fraction varies across the section; no flow bypasses the bed along the wall), and Ergun
-    // within 35 % (issue 3 asks 15 %: met by the closure only for ε ≤ 0.45; at this bed's
-    // ε = 0.50–0.51 the closure alone is 20–24 % below Ergun at 0.04 m/s, the solver 28–30 %).
+    // Felice's closure itself sits 12–25 % below Ergun at these Re_p (48–190). Two spreads of
+    // the big-particle void fraction over the same frozen bed:
+    // - The default, CFDEM's example (porosity 5): ε is near uniform, so the solver must
+    //   reproduce its closure's uniform-bed prediction within 10 % (no flow bypasses the bed
+    //   along the wall); Ergun within 35 % (measured 0.70–0.86 of it: the closure's deficit).
+    // - A tighter spread (2): ε varies more from cell to cell and Di Felice's ε^−χ weighs the
+    //   dense cells up: 1.12–1.29 × the uniform-bed prediction (bound 30 %), and Ergun within
+    //   20 % (measured 0.83–1.03; issue 3 asks 15 %).
     let dry = parse_case(CASE, "packed.toml", &["fluid.enabled=false".into()]).unwrap();
     let mut sim = Simulation::new(&dry, 1).unwrap();
     sim.advance((dry.time.end_s / dry.time.dem_dt_s).round() as u64);
@@ -50,14 +54,42 @@ fn fixed_packed_bed_pressure_drop_follows_ergun() {
     for v in sim.dem.spheres.vel.iter_mut() {
         *v = Default::default();
     }
-    let wet = parse_case(CASE, "packed.toml", &[]).unwrap();
+    for (porosity, closure_tol, ergun_tol) in [(5.0, 0.10, 0.35), (2.0, 0.30, 0.20)] {
+        let (worst_closure, worst_ergun) = pressure_drops_against_laws(&sim, &bed, porosity);
+        assert!(
+            worst_closure < closure_tol,
+            "spread porosity {porosity}: worst deviation from the closure {worst_closure}"
+        );
+        assert!(
+            worst_ergun < ergun_tol,
+            "spread porosity {porosity}: worst deviation from Ergun {worst_ergun}"
+        );
+    }
+    println!(
+        "bed height {:.4} m, packing {:.3}",
+        bed.height_m, bed.packing_fraction
+    );
+}
+
+/// Pressure gradient inside the frozen bed of `sim` at three velocities with the big-particle
+/// spread `porosity`: the worst relative deviations from the Di Felice uniform-bed prediction
+/// and from Ergun.
+fn pressure_drops_against_laws(sim: &Simulation, bed: &BedMeasure, porosity: f64) -> (f64, f64) {
+    let wet = parse_case(
+        CASE,
+        "packed.toml",
+        &[format!("cfd.spread_porosity={porosity}")],
+    )
+    .unwrap();
     let (d, rho, mu) = (4.8e-3, 1000.0, 1e-3);
     let (mut worst_ergun, mut worst_closure): (f64, f64) = (0.0, 0.0);
+    println!("spread porosity {porosity}:");
     for u in [0.01, 0.02, 0.04] {
         let mut fluid = Coupling::new(&wet);
+        let mut dem = sim.dem.clone();
         // Steady after ≈ 0.2 s; spheres never move (the DEM is not stepped).
         for _ in 0..400 {
-            fluid.exchange(&mut sim.dem, u);
+            fluid.exchange(&mut dem, u);
         }
         let g = &fluid.flow.grid;
         let layer_of = |z: f64| (z / g.dx_m) as usize;
@@ -85,16 +117,5 @@ fn fixed_packed_bed_pressure_drop_follows_ergun() {
         worst_ergun = worst_ergun.max((dp_pa_m / ergun - 1.0).abs());
         worst_closure = worst_closure.max((dp_pa_m / closure - 1.0).abs());
     }
-    println!(
-        "bed height {:.4} m, packing {:.3}",
-        bed.height_m, bed.packing_fraction
-    );
-    assert!(
-        worst_closure < 0.10,
-        "worst deviation from the closure {worst_closure}"
-    );
-    assert!(
-        worst_ergun < 0.35,
-        "worst deviation from Ergun {worst_ergun}"
-    );
+    (worst_closure, worst_ergun)
 }

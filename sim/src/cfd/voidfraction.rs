@@ -32,6 +32,9 @@ pub struct VoidFraction {
     /// `start[s]..start[s+1]` indexes `cells` for sphere s (weights 1/N each).
     pub start: Vec<usize>,
     pub cells: Vec<u32>,
+    /// Per sphere, the fluid cell holding its centre (the nearest cell of its layer when the
+    /// centre lies in a wall cell of the staircase).
+    pub centre: Vec<u32>,
 }
 
 impl VoidFraction {
@@ -49,6 +52,7 @@ impl VoidFraction {
         self.eps.resize(n, 1.0);
         self.start.clear();
         self.cells.clear();
+        self.centre.clear();
         let dx = grid.dx_m;
         let cbrt = model.porosity.cbrt();
         for (p, &r) in pos.iter().zip(radius) {
@@ -58,6 +62,10 @@ impl VoidFraction {
             let ci = ((p.x + grid.radius_m) / dx).floor() as i64;
             let cj = ((p.y + grid.radius_m) / dx).floor() as i64;
             let ck = (p.z / dx).floor() as i64;
+            let own = grid
+                .fluid_index(ci, cj, ck)
+                .or_else(|| nearest_fluid_cell(grid, p));
+            self.centre.push(own.map_or(0, |c| c as u32));
             let reach = (rs / dx).ceil() as i64 + 1;
             for k in ck - reach..=ck + reach {
                 for j in cj - reach..=cj + reach {
@@ -95,6 +103,11 @@ impl VoidFraction {
     /// Cells of sphere `s`.
     pub fn cells_of(&self, s: usize) -> &[u32] {
         &self.cells[self.start[s]..self.start[s + 1]]
+    }
+
+    /// The fluid cell holding sphere `s`'s centre.
+    pub fn centre_of(&self, s: usize) -> u32 {
+        self.centre[s]
     }
 }
 
@@ -140,5 +153,17 @@ mod tests {
         // A sphere covers tens of cells at porosity 5 (r_s = 4.1 mm, cells 1.95 mm).
         assert!(vf.cells_of(0).len() > 20);
         assert!(vf.eps.iter().all(|e| (0.1..=1.0).contains(e)));
+        // The centre cell holds the centre (within half a cell per axis) and is spread on.
+        for (s, p) in pos.iter().enumerate() {
+            let c = vf.centre_of(s);
+            let m = grid.centre(c as usize);
+            let off = [m[0] - p.x, m[1] - p.y, m[2] - p.z].map(f64::abs);
+            let inside = p.x.hypot(p.y) < grid.radius_m - grid.dx_m;
+            assert!(
+                !inside || off.iter().all(|&o| o <= 0.5 * grid.dx_m),
+                "{s}: {off:?}"
+            );
+            assert!(!inside || vf.cells_of(s).contains(&c));
+        }
     }
 }
