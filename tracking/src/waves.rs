@@ -248,11 +248,14 @@ pub fn top_celerities(
     }
 }
 
-/// Frequency (Hz) of the largest peak of the periodogram of `values(t)` between `min_hz` and
-/// `max_hz` (capped at the Nyquist frequency of the median step): linear trend removed, Hann
-/// window, DFT evaluated on a grid of 1/(10 T) (T the record length), peak refined by a
-/// parabola through its three grid points. None for fewer than 8 samples, an empty band, a
-/// flat signal or a maximum at an edge of the band.
+/// Frequency (Hz) of the largest peak of the periodogram of the rate d`values`/dt between
+/// `min_hz` and `max_hz` (capped at the Nyquist frequency of the median step): linear trend
+/// removed, Hann window, DFT evaluated on a grid of 1/(10 T) (T the record length), power
+/// × f² (the rate's spectrum), peak refined by a parabola through its three grid points. The
+/// paper's top frequency (≈ 1.5 Hz) is that of the top's rises and falls as plugs pass; the
+/// height itself also drifts slowly with a larger amplitude (a 20 s duo150 record peaks at
+/// 0.15 Hz), which the rate's spectrum weighs down. None for fewer than 8 samples, an empty
+/// band, a flat signal or a maximum at an edge of the band.
 pub fn top_frequency_hz(times_s: &[f64], values: &[f64], min_hz: f64, max_hz: f64) -> Option<f64> {
     let n = values.len().min(times_s.len());
     if n < 8 {
@@ -305,11 +308,16 @@ pub fn top_frequency_hz(times_s: &[f64], values: &[f64], min_hz: f64, max_hz: f6
         re * re + im * im
     };
     let p: Vec<f64> = (0..m).map(|k| power(min_hz + k as f64 * df)).collect();
-    let k = p
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .map(|(k, _)| k)?;
+    let rate = |k: usize| p[k] * (min_hz + k as f64 * df).powi(2);
+    let mut k = (0..m).max_by(|&a, &b| rate(a).total_cmp(&rate(b)))?;
+    // The rate's spectrum picks the peak; its centre is read on the height's own, which f²
+    // would tilt (+2 % on a 4 s record of a pure sine).
+    while k + 1 < m && p[k + 1] > p[k] {
+        k += 1;
+    }
+    while k > 0 && p[k - 1] > p[k] {
+        k -= 1;
+    }
     // A maximum at an edge of the band is drift or noise leaking in, not an oscillation.
     if k == 0 || k + 1 >= m {
         return None;
@@ -564,6 +572,25 @@ mod tests {
         );
         let fr = top_frequency_hz(&t, &h, 0.2, 10.0).unwrap();
         assert!((fr / f - 1.0).abs() < 0.02, "f {fr}");
+    }
+
+    #[test]
+    fn the_top_frequency_is_that_of_its_oscillation_not_of_its_drift() {
+        // A top oscillating at 1.5 Hz (± 3 mm) on a slow 0.15 Hz swing three times as large,
+        // 20 s at 100 Hz: the height's own periodogram peaks at 0.15 Hz (power 100 : 9), the
+        // rate's at 1.5 Hz (2.25 : 20.25). Tolerance 2 %.
+        let t: Vec<f64> = (0..2000).map(|i| i as f64 * 0.01).collect();
+        let h: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                0.12 + 0.010 * (2.0 * PI * 0.15 * t).sin()
+                    + 0.003 * (2.0 * PI * 1.5 * t).sin()
+                    + 1e-4 * noise(i)
+            })
+            .collect();
+        let fr = top_frequency_hz(&t, &h, 0.1, 10.0).unwrap();
+        assert!((fr / 1.5 - 1.0).abs() < 0.02, "f {fr}");
     }
 
     #[test]
