@@ -113,8 +113,10 @@ pub fn draw_h_lambda(ours: &[CasePoint], paper: &[CasePoint], out: &Path) -> Res
                 .legend(|(x, y)| Circle::new((x + 9, y), 5, BLUE.filled()));
             chart
                 .draw_series(
+                    // The label starts right of the marker (6 px radius), not under it.
                     mine.iter().map(|p| {
-                        Text::new(p.2.clone(), (p.0, p.1), ("sans-serif", 11).into_font())
+                        EmptyElement::at((p.0, p.1))
+                            + Text::new(p.2.clone(), (9, -6), ("sans-serif", 11).into_font())
                     }),
                 )
                 .map_err(e)?;
