@@ -81,10 +81,10 @@ impl VoidFraction {
                     }
                 }
             }
-            let cnt = self.cells.len() - first;
-            if cnt == 0 {
-                // Centre outside every fluid cell (against the wall): nearest layer cell.
-                if let Some(c) = nearest_fluid_cell(grid, p) {
+            if self.cells.len() == first {
+                // Centre outside every fluid cell (against the wall): its nearest layer cell,
+                // found above as its centre cell.
+                if let Some(c) = own {
                     self.cells.push(c as u32);
                 }
             }
