@@ -322,14 +322,14 @@ fn run_mode<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Simd {
+pub(crate) enum Simd {
     Avx512,
     Avx2,
     Baseline,
 }
 
 /// The widest SIMD of this CPU.
-fn simd_level() -> Simd {
+pub(crate) fn simd_level() -> Simd {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {

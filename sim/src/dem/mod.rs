@@ -9,6 +9,7 @@ pub mod clump;
 pub mod contact;
 pub mod contact_batch;
 pub mod insert;
+pub mod kick_lanes;
 pub mod neighbor;
 pub mod rotation;
 pub mod walls;
@@ -16,8 +17,9 @@ pub mod walls;
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
 use contact::ContactMaterial;
-use contact_batch::{ContactBatch, StagedContact};
-use nalgebra::{UnitQuaternion, Vector3};
+use contact_batch::{ContactBatch, StagedContact, LANES};
+use kick_lanes::{kick_drift_block, KickBlock, KickConstants};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
 use std::sync::{Arc, Mutex};
 use walls::{PipeWalls, Wall, WALLS};
@@ -391,9 +393,10 @@ impl DemState {
             });
         }
         let templates = &self.templates;
+        let kinds: Vec<BodyKind> = templates.iter().map(BodyKind::of).collect();
         let inv_added = 1.0 / self.params.added_mass_factor;
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.kick_drift(templates, dt, inv_added)
+            c.kick_drift(templates, &kinds, dt, inv_added)
         });
     }
 
@@ -610,40 +613,185 @@ struct BodyChunk<'a> {
 }
 
 impl BodyChunk<'_> {
-    /// `inv_added` = 1 / added-mass factor scales both half kicks.
-    fn kick_drift(&mut self, templates: &[ClumpTemplate], dt: f64, inv_added: f64) {
+    /// `inv_added` = 1 / added-mass factor scales both half kicks. Runs of eight bodies of
+    /// one lone-sphere or axial-top template go through SIMD lanes (`kick_lanes`, the same
+    /// bits), the rest body by body.
+    fn kick_drift(
+        &mut self,
+        templates: &[ClumpTemplate],
+        kinds: &[BodyKind],
+        dt: f64,
+        inv_added: f64,
+    ) {
         let h = 0.5 * dt * inv_added;
-        for i in 0..self.vel.len() {
-            // Local copies: reading back a just-stored Vector3 stalls store forwarding.
-            let tpl = &templates[self.template[i] as usize];
-            let v = self.vel[i] + self.force[i] * (h * tpl.inv_mass);
-            let l = self.ang[i] + self.torque[i] * h;
-            let x = self.pos[i] + v * dt;
-            let mut q = self.quat[i];
-            rotation::drift(&mut q, &l, &tpl.inv_inertia, tpl.symmetry, dt);
-            self.vel[i] = v;
-            self.ang[i] = l;
-            self.pos[i] = x;
-            self.quat[i] = q;
-            let k0 = self.first[i] as usize - self.s_first;
-            let k1 = self.first.get(i + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
-            if tpl.symmetry == rotation::Symmetry::Spherical && tpl.offsets.len() == 1 {
-                // A lone sphere: its centre is the body's; no rotation matrix needed.
-                self.omega[i] = l * tpl.inv_inertia.x;
+        let n = self.vel.len();
+        let mut i = 0;
+        while i < n {
+            let t = self.template[i] as usize;
+            let lanes = i + LANES <= n
+                && kinds[t] != BodyKind::General
+                && self.template[i..i + LANES].iter().all(|&u| u as usize == t);
+            if lanes && self.kick_drift_lanes(i, &templates[t], kinds[t], dt, h) {
+                i += LANES;
+                continue;
+            }
+            let end = if lanes { i + LANES } else { i + 1 };
+            for b in i..end {
+                self.kick_drift_one(b, templates, kinds, dt, h);
+            }
+            i = end;
+        }
+    }
+
+    /// Bodies i..i + LANES, all of template `tpl`; false (nothing written) when a lane turns
+    /// too far for the small-angle series.
+    fn kick_drift_lanes(
+        &mut self,
+        i: usize,
+        tpl: &ClumpTemplate,
+        kind: BodyKind,
+        dt: f64,
+        h: f64,
+    ) -> bool {
+        let mut blk = KickBlock::default();
+        for l in 0..LANES {
+            let b = i + l;
+            let q = self.quat[b];
+            for a in 0..3 {
+                blk.vel[a][l] = self.vel[b][a];
+                blk.force[a][l] = self.force[b][a];
+                blk.ang[a][l] = self.ang[b][a];
+                blk.torque[a][l] = self.torque[b][a];
+                blk.pos[a][l] = self.pos[b][a];
+            }
+            for (a, e) in [q.w, q.i, q.j, q.k].into_iter().enumerate() {
+                blk.quat[a][l] = e;
+            }
+        }
+        let c = KickConstants {
+            h_inv_mass: h * tpl.inv_mass,
+            h,
+            dt,
+            inv_inertia: [tpl.inv_inertia.x, tpl.inv_inertia.y, tpl.inv_inertia.z],
+            top: kind == BodyKind::AxialTop,
+        };
+        if !kick_drift_block(&mut blk, &c) {
+            return false;
+        }
+        let lane = |v: &[[f64; LANES]; 3], l: usize| Vector3::new(v[0][l], v[1][l], v[2][l]);
+        for l in 0..LANES {
+            let b = i + l;
+            let (v, x, w) = (lane(&blk.vel, l), lane(&blk.pos, l), lane(&blk.omega, l));
+            self.vel[b] = v;
+            self.ang[b] = lane(&blk.ang, l);
+            self.pos[b] = x;
+            self.omega[b] = w;
+            self.quat[b] = UnitQuaternion::new_unchecked(Quaternion::new(
+                blk.quat[0][l],
+                blk.quat[1][l],
+                blk.quat[2][l],
+                blk.quat[3][l],
+            ));
+            let k0 = self.first[b] as usize - self.s_first;
+            let k1 = self.first.get(b + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
+            if kind == BodyKind::LoneSphere {
                 self.arm[k0] = Vector3::zeros();
                 self.spos[k0] = x;
                 self.svel[k0] = v;
                 continue;
             }
-            let rot = q.to_rotation_matrix().into_inner();
-            let w = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
-            self.omega[i] = w;
+            let e3 = lane(&blk.e3, l);
             for k in k0..k1 {
-                let arm = rot * self.offset[k];
+                let arm = e3 * self.offset[k].z;
                 self.arm[k] = arm;
                 self.spos[k] = x + arm;
                 self.svel[k] = v + w.cross(&arm);
             }
+        }
+        true
+    }
+
+    /// Body i alone.
+    fn kick_drift_one(
+        &mut self,
+        i: usize,
+        templates: &[ClumpTemplate],
+        kinds: &[BodyKind],
+        dt: f64,
+        h: f64,
+    ) {
+        // Local copies: reading back a just-stored Vector3 stalls store forwarding.
+        let t = self.template[i] as usize;
+        let tpl = &templates[t];
+        let v = self.vel[i] + self.force[i] * (h * tpl.inv_mass);
+        let l = self.ang[i] + self.torque[i] * h;
+        let x = self.pos[i] + v * dt;
+        let mut q = self.quat[i];
+        rotation::drift(&mut q, &l, &tpl.inv_inertia, tpl.symmetry, dt);
+        self.vel[i] = v;
+        self.ang[i] = l;
+        self.pos[i] = x;
+        self.quat[i] = q;
+        let k0 = self.first[i] as usize - self.s_first;
+        let k1 = self.first.get(i + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
+        match kinds[t] {
+            BodyKind::LoneSphere => {
+                // Its centre is the body's; no rotation matrix needed.
+                self.omega[i] = l * tpl.inv_inertia.x;
+                self.arm[k0] = Vector3::zeros();
+                self.spos[k0] = x;
+                self.svel[k0] = v;
+            }
+            BodyKind::AxialTop => {
+                // Spheres on the body z axis: arm = z e3, the same bits as R (0, 0, z).
+                let e3 = rotation::body_z_axis(&q);
+                let w = rotation::omega_of_top(&e3, &l, &tpl.inv_inertia);
+                self.omega[i] = w;
+                for k in k0..k1 {
+                    let arm = e3 * self.offset[k].z;
+                    self.arm[k] = arm;
+                    self.spos[k] = x + arm;
+                    self.svel[k] = v + w.cross(&arm);
+                }
+            }
+            BodyKind::General => {
+                let rot = q.to_rotation_matrix().into_inner();
+                let w = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
+                self.omega[i] = w;
+                for k in k0..k1 {
+                    let arm = rot * self.offset[k];
+                    self.arm[k] = arm;
+                    self.spos[k] = x + arm;
+                    self.svel[k] = v + w.cross(&arm);
+                }
+            }
+        }
+    }
+}
+
+/// How a template's step can be taken: the fast paths need fewer operations and give the
+/// same bits as the general one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BodyKind {
+    /// One sphere at the centre of mass.
+    LoneSphere,
+    /// A symmetric top whose spheres all lie on the body z axis (duo, straight trio).
+    AxialTop,
+    /// Anything else (bent trio).
+    General,
+}
+
+impl BodyKind {
+    fn of(tpl: &ClumpTemplate) -> Self {
+        let on_axis = tpl.offsets.iter().all(|o| o.x == 0.0 && o.y == 0.0);
+        match tpl.symmetry {
+            rotation::Symmetry::Spherical
+                if tpl.offsets.len() == 1 && on_axis && tpl.offsets[0].z == 0.0 =>
+            {
+                BodyKind::LoneSphere
+            }
+            rotation::Symmetry::SymmetricTop if on_axis => BodyKind::AxialTop,
+            _ => BodyKind::General,
         }
     }
 }
@@ -701,11 +849,17 @@ impl FinishChunk<'_> {
             let l = self.ang[i] + tq * h;
             self.vel[i] += f * (h * tpl.inv_mass);
             self.ang[i] = l;
-            self.omega[i] = if tpl.symmetry == rotation::Symmetry::Spherical {
-                l * tpl.inv_inertia.x
-            } else {
-                let rot = self.quat[i].to_rotation_matrix().into_inner();
-                rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+            self.omega[i] = match tpl.symmetry {
+                rotation::Symmetry::Spherical => l * tpl.inv_inertia.x,
+                rotation::Symmetry::SymmetricTop => rotation::omega_of_top(
+                    &rotation::body_z_axis(&self.quat[i]),
+                    &l,
+                    &tpl.inv_inertia,
+                ),
+                rotation::Symmetry::Asymmetric => {
+                    let rot = self.quat[i].to_rotation_matrix().into_inner();
+                    rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+                }
             };
         }
     }
@@ -756,8 +910,11 @@ fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
     out
 }
 
-/// Per-thread buffers of the force loop, reused every step.
+/// Per-thread buffers of the force loop, reused every step. Aligned to two cache lines so
+/// that one worker's pushes (which write the Vec lengths here) do not evict the line of the
+/// next worker's buffer: false sharing doubled the force loop's cost on two threads.
 #[derive(Debug, Clone, Default)]
+#[repr(align(128))]
 struct ForceScratch {
     /// Force and torque accumulated on each sphere.
     acc: Vec<(Vector3<f64>, Vector3<f64>)>,

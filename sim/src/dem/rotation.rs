@@ -90,6 +90,28 @@ fn turn(v: Vector3<f64>) -> Quaternion<f64> {
     }
 }
 
+/// The body z axis in space, R e_z: the third column of `q.to_rotation_matrix()` with the
+/// same operations in the same order (bit-identical), without the other six entries. For
+/// duos and straight trios (spheres on the body z axis) it is all the step needs.
+#[inline]
+pub fn body_z_axis(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let (i, j, k, w) = (q.i, q.j, q.k, q.w);
+    let (ww, ii, jj, kk) = (w * w, i * i, j * j, k * k);
+    let (wj, ik, jk, wi) = (w * j * 2.0, i * k * 2.0, j * k * 2.0, w * i * 2.0);
+    Vector3::new(wj + ik, jk - wi, ww - ii - jj + kk)
+}
+
+/// ω of a symmetric top from L and its body z axis `e3` (space frame): `omega_from`'s
+/// formula.
+#[inline]
+pub fn omega_of_top(
+    e3: &Vector3<f64>,
+    l_space: &Vector3<f64>,
+    inv_inertia: &Vector3<f64>,
+) -> Vector3<f64> {
+    l_space * inv_inertia.x + e3 * (l_space.dot(e3) * (inv_inertia.z - inv_inertia.x))
+}
+
 /// Angular velocity (space frame) from L, with R the body's rotation matrix:
 /// ω = R I⁻¹ Rᵀ L.
 #[inline]
@@ -101,10 +123,7 @@ pub fn omega_from(
 ) -> Vector3<f64> {
     match sym {
         Symmetry::Spherical => l_space * inv_inertia.x,
-        Symmetry::SymmetricTop => {
-            let e3 = rot.column(2).into_owned();
-            l_space * inv_inertia.x + e3 * (l_space.dot(&e3) * (inv_inertia.z - inv_inertia.x))
-        }
+        Symmetry::SymmetricTop => omega_of_top(&rot.column(2).into_owned(), l_space, inv_inertia),
         Symmetry::Asymmetric => rot * (rot.transpose() * l_space).component_mul(inv_inertia),
     }
 }
@@ -180,6 +199,26 @@ mod tests {
             drift_split(&mut b, &l, &inertia, 1e-4);
         }
         assert!(a.angle_to(&b) < 1e-6, "{}", a.angle_to(&b));
+    }
+
+    #[test]
+    fn body_z_axis_is_the_rotation_matrix_column_bit_for_bit() {
+        for (r, p, y) in [
+            (0.2, 0.4, -0.1),
+            (-2.9, 1.1, 0.7),
+            (0.0, 0.0, 0.0),
+            (3.0, -1.5, 2.2),
+        ] {
+            let q = UnitQuaternion::from_euler_angles(r, p, y);
+            let col = q.to_rotation_matrix().into_inner().column(2).into_owned();
+            let e3 = body_z_axis(&q);
+            for a in 0..3 {
+                assert_eq!(e3[a].to_bits(), col[a].to_bits());
+            }
+            // And the arm of a sphere on the axis: R (0, 0, z) = z e3 exactly.
+            let arm = q.to_rotation_matrix().into_inner() * Vector3::new(0.0, 0.0, 2.4e-3);
+            assert_eq!(arm, e3 * 2.4e-3);
+        }
     }
 
     #[test]
