@@ -77,17 +77,6 @@ const IDLE: StagedContact = StagedContact {
     shear: Vector3::new(0.0, 0.0, 0.0),
 };
 
-/// What the pair-geometry pass is handed for a material: it reads none.
-const GEOMETRY_ONLY: ContactMaterial = ContactMaterial {
-    y_eff_pa: 0.0,
-    g_eff_pa: 0.0,
-    beta: 0.0,
-    friction: 0.0,
-    rolling_friction: 0.0,
-    damping: 0.0,
-    gamma_t_over_n: 0.0,
-};
-
 #[inline(always)]
 fn put(v: &mut [Lanes; 3], l: usize, x: Vector3<f64>) {
     v[0][l] = x.x;
@@ -163,7 +152,7 @@ impl ContactBatch {
     /// r_i + r_j, arms = r_i, r_j) into unit normal, overlap, lever arms and R*. `range`
     /// starts at a block boundary and its last block is padded.
     pub fn pair_geometry(&mut self, range: std::ops::Range<usize>) {
-        dispatch::<0>(self.blocks_of(range), &GEOMETRY_ONLY, 0.0);
+        dispatch(self.blocks_of(range), &Geometry);
     }
 
     /// Runs Hertz–Mindlin with material `mat` on the blocks covering `range`.
@@ -175,9 +164,9 @@ impl ContactBatch {
     ) {
         let blocks = self.blocks_of(range);
         if mat.rolling_friction > 0.0 {
-            dispatch::<2>(blocks, mat, dt_s);
+            dispatch(blocks, &HertzMindlin::<true> { mat, dt_s });
         } else {
-            dispatch::<1>(blocks, mat, dt_s);
+            dispatch(blocks, &HertzMindlin::<false> { mat, dt_s });
         }
     }
 
@@ -296,30 +285,53 @@ impl Block {
     }
 }
 
+/// One pass over the blocks: what it does to each block.
+trait Pass {
+    fn block(&self, b: &mut Block);
+}
+
+/// Offsets and radii → unit normal, overlap, lever arms, R*.
+struct Geometry;
+
+impl Pass for Geometry {
+    #[inline(always)]
+    fn block(&self, b: &mut Block) {
+        b.pair_geometry()
+    }
+}
+
+/// Hertz–Mindlin with one material, with or without rolling resistance.
+struct HertzMindlin<'a, const ROLLING: bool> {
+    mat: &'a ContactMaterial,
+    dt_s: f64,
+}
+
+impl<const ROLLING: bool> Pass for HertzMindlin<'_, ROLLING> {
+    #[inline(always)]
+    fn block(&self, b: &mut Block) {
+        b.hertz_mindlin::<ROLLING>(self.mat, self.dt_s)
+    }
+}
+
+#[inline(always)]
+fn run_pass<P: Pass>(blocks: &mut [Block], pass: &P) {
+    for b in blocks {
+        pass.block(b);
+    }
+}
+
 /// The block loops, each compiled for AVX-512, AVX2 and the baseline; [`simd_level`] picks.
 macro_rules! with_features {
     ($name:ident, $feat:literal) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feat)]
-        unsafe fn $name<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64) {
-            run_mode::<MODE>(blocks, mat, dt)
+        unsafe fn $name<P: Pass>(blocks: &mut [Block], pass: &P) {
+            run_pass(blocks, pass)
         }
     };
 }
 with_features!(run_avx512, "avx512f");
 with_features!(run_avx2, "avx2");
-
-/// MODE 0: pair geometry; 1: Hertz–Mindlin; 2: Hertz–Mindlin with rolling resistance.
-#[inline(always)]
-fn run_mode<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64) {
-    for b in blocks {
-        match MODE {
-            0 => b.pair_geometry(),
-            1 => b.hertz_mindlin::<false>(mat, dt),
-            _ => b.hertz_mindlin::<true>(mat, dt),
-        }
-    }
-}
 
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Simd {
@@ -342,14 +354,14 @@ pub(crate) fn simd_level() -> Simd {
     Simd::Baseline
 }
 
-fn dispatch<const MODE: u8>(blocks: &mut [Block], mat: &ContactMaterial, dt: f64) {
+fn dispatch<P: Pass>(blocks: &mut [Block], pass: &P) {
     match simd_level() {
         // SAFETY: the CPU has the feature (checked by `simd_level`).
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { run_avx512::<MODE>(blocks, mat, dt) },
+        Simd::Avx512 => unsafe { run_avx512(blocks, pass) },
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { run_avx2::<MODE>(blocks, mat, dt) },
-        _ => run_mode::<MODE>(blocks, mat, dt),
+        Simd::Avx2 => unsafe { run_avx2(blocks, pass) },
+        _ => run_pass(blocks, pass),
     }
 }
 
