@@ -258,8 +258,8 @@ fn run_case(dir: &Path, name: &str, set: &[String], quiet: bool) -> Result<CaseM
     let mut words: Vec<String>;
     let mut from_s = 0.0;
     if run.join("case.toml").exists() {
-        if let Ok(Some(ck)) = fluidbed_sim::checkpoint::load(&run) {
-            from_s = ck.sim.dem.time_s;
+        if let Ok(Some(t)) = fluidbed_sim::checkpoint::saved_time_s(&run) {
+            from_s = t;
         }
         words = vec!["simulate".into(), "--resume".into(), s(&run)];
         words.push("--set".into());
