@@ -212,13 +212,19 @@ impl Coupling {
         }
     }
 
-    /// Dynamic pressure difference between the inlet layer and the outlet (Pa): the bed's
-    /// buoyant weight per cross-section once fluidized. The bottom layer's centre is where
-    /// the fluid's discrete momentum balance starts (the first axial unknown sits above it),
-    /// so this is the Δp that balances the drag and the walls' force (tests/coupled.rs).
+    /// Dynamic pressure difference between the inlet layer and the outlet (Pa), as the
+    /// axial pressure force over the pipe's cross-section πR²: the bed's buoyant weight per
+    /// cross-section once fluidized. The bottom layer's centre is where the fluid's discrete
+    /// momentum balance starts (the first axial unknown sits above it), so this is the Δp
+    /// that balances the drag and the walls' force (tests/coupled.rs). The pressure acts on
+    /// the grid's staircase of cells (per_layer dx²: 3.9 % below πR² at 7 across, 3.2 %
+    /// above at 13, 0.9 % below at 17), so the mean pressure is scaled by A_cells / πR²:
+    /// divided by πR² unscaled it misstated the force on the bed by those percentages.
     pub fn pressure_drop_pa(&self) -> f64 {
         let g = &self.flow.grid;
         let mean_bottom = self.flow.p[..g.per_layer].iter().sum::<f64>() / g.per_layer as f64;
-        mean_bottom * self.rho_f
+        let a_cells = g.per_layer as f64 * g.dx_m * g.dx_m;
+        let a_circle = std::f64::consts::PI * g.radius_m * g.radius_m;
+        mean_bottom * self.rho_f * (a_cells / a_circle)
     }
 }

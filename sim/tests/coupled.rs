@@ -179,15 +179,21 @@ fn bed_momentum_ratio(u_m_s: f64) -> f64 {
 #[test]
 fn pressure_drop_and_wall_forces_carry_the_buoyant_weight() {
     // Momentum of the whole bed: Δp A + F_walls,z = buoyant weight (Set II: the pressure
-    // gradient acts on both phases, the drag is internal). Measured over 0.6 s: at rest on
-    // the distributor with water flowing through it at half U_if, 0.985 (tolerance 5 %);
-    // fluidized at 0.2 m/s, 1.065–1.10 (tolerance 12 %) — a chaotic bed: the thread count
-    // or a rounding change moves it by ± 0.03, and a 0.2 s window gave 0.994–1.08. The
-    // fluidized excess is open (issue 3). Known residues: the fluid's momentum in the half
-    // cell below the first axial unknown, the empty pipe's wall shear (≈ 1.5 % of W), the
-    // particles' viscous and added-mass forces (not returned to the fluid, as in CFDEM).
-    // With the interstitial (non-conservative) advection the fluidized ratio was ≈ 1.24.
-    for (u, tol) in [(0.06, 0.05), (0.2, 0.12)] {
+    // gradient acts on both phases, the drag is internal). Δp is the pressure force on the
+    // grid's 37 cells per layer over πR² (they cover 0.961 πR²; without that scaling the
+    // fluidized ratio read 4 % higher). Measured over 0.6 s: at rest on the distributor with
+    // water flowing through it at half U_if, 0.976 (tolerance 5 %); fluidized at 0.2 m/s,
+    // 1.057 (tolerance 10 %; a chaotic bed: the thread count or a rounding change moves it
+    // by ± 0.03). The fluidized budget, each as a fraction of W, time means over the same
+    // window (a probe of every term, 2026-12-15): the fluid's wall shear +0.035 (the model's
+    // empty pipe with its plug inlet: 0.029), the net axial momentum flux out of the pipe
+    // +0.035 (empty pipe: 0.002), the spheres' added-mass and viscous forces, not returned to
+    // the fluid as in CFDEM, +0.020, the non-conservative ε ∂w/∂t +0.007, the bottom half
+    // cell below the first axial unknown (its drag and its solid's pressure force never
+    // reach the fluid) −0.037, the bed slowing down −0.011. Drag and pressure force close
+    // to 1e-4 W face by face above that half cell. With the interstitial (non-conservative)
+    // advection the fluidized ratio was ≈ 1.24.
+    for (u, tol) in [(0.06, 0.05), (0.2, 0.10)] {
         let r = bed_momentum_ratio(u);
         assert!(
             (r - 1.0).abs() < tol,
