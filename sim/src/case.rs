@@ -214,7 +214,10 @@ pub struct Cfd {
     /// cell size equals the transverse one). 13 gives 38 497 fluid cells for the 0.55 m pipe,
     /// close to the paper's 36 250-cell mesh.
     pub cells_across: usize,
-    /// PISO pressure correctors. Paper: 2.
+    /// PISO pressure correctors. Paper: 2. Accepted and checked (≥ 1) but without effect:
+    /// fluidbed's step is a projection after an explicit predictor whose only implicit term,
+    /// the drag, is local to a cell, so one pressure solve already leaves ∇·(εu) = 0 to the
+    /// solver tolerance and a second would change nothing (ARCHITECTURE.md §5).
     pub correctors: usize,
     /// Relative residual of the pressure solve.
     pub pressure_tolerance: f64,
