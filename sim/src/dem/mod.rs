@@ -336,6 +336,12 @@ impl DemState {
     /// velocities (with ω at the half step). Bodies are independent: with several threads,
     /// each takes a contiguous range of bodies and their spheres.
     fn kick_drift(&mut self, dt: f64) {
+        let kinds: Vec<BodyKind> = self.templates.iter().map(BodyKind::of).collect();
+        self.kick_drift_as(dt, &kinds);
+    }
+
+    /// [`Self::kick_drift`] with each template's path given (tests force the general one).
+    fn kick_drift_as(&mut self, dt: f64, kinds: &[BodyKind]) {
         let threads = self.params.threads.max(1);
         let (body_bounds, sphere_bounds) =
             body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
@@ -393,10 +399,9 @@ impl DemState {
             });
         }
         let templates = &self.templates;
-        let kinds: Vec<BodyKind> = templates.iter().map(BodyKind::of).collect();
         let inv_added = 1.0 / self.params.added_mass_factor;
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.kick_drift(templates, &kinds, dt, inv_added)
+            c.kick_drift(templates, kinds, dt, inv_added)
         });
     }
 
@@ -1063,5 +1068,74 @@ impl ForceContext<'_> {
             acc[i].0 += f;
             acc[i].1 += tq_i;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::Shape;
+    use rand::{RngExt, SeedableRng};
+
+    /// A mixed bed (duos, lone spheres, straight trios, in an order that leaves partial
+    /// lane blocks, one duo spinning too fast for the small-angle series) kicked and drifted
+    /// by the fast paths and by the general rotation-matrix path: the same bits.
+    #[test]
+    fn lane_and_axis_paths_give_the_general_paths_bits() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut dem = DemState::new(DemParams::default());
+        let shapes = [Shape::Duo, Shape::Sphere, Shape::Trio];
+        let t: Vec<u16> = shapes
+            .iter()
+            .map(|&s| dem.add_template(ClumpTemplate::new(s, 4.8e-3, 2760.0, 0.0)))
+            .collect();
+        for b in 0..60 {
+            let kind = match b {
+                0..=20 => 0,
+                21..=23 => 1,
+                24..=40 => 2,
+                _ => b % 3,
+            };
+            let mut r = |s: f64| rng.random_range(-s..s);
+            let pos = Vector3::new(r(0.008), r(0.008), 0.01 + 0.02 * b as f64);
+            let q = UnitQuaternion::from_euler_angles(r(3.0), r(1.5), r(3.0));
+            let spin = if b == 5 { 3e4 } else { 50.0 };
+            let (v, w) = (
+                Vector3::new(r(0.3), r(0.3), r(0.3)),
+                Vector3::new(r(spin), r(spin), r(spin)),
+            );
+            dem.add_body(t[kind], pos, q, v, w);
+        }
+        dem.refresh();
+        for b in 0..dem.body_count() {
+            let mut r = |s: f64| rng.random_range(-s..s);
+            dem.bodies.force[b] = Vector3::new(r(1e-2), r(1e-2), r(1e-2));
+            dem.bodies.torque[b] = Vector3::new(r(1e-6), r(1e-6), r(1e-6));
+        }
+        let mut general = dem.clone();
+        let all_general = vec![BodyKind::General; dem.templates.len()];
+        for _ in 0..50 {
+            dem.kick_drift(1e-6);
+            general.kick_drift_as(1e-6, &all_general);
+        }
+        let bits = |v: &[Vector3<f64>]| -> Vec<[u64; 3]> {
+            v.iter()
+                .map(|x| [x.x, x.y, x.z].map(f64::to_bits))
+                .collect()
+        };
+        assert_eq!(bits(&dem.bodies.pos), bits(&general.bodies.pos));
+        assert_eq!(bits(&dem.bodies.vel), bits(&general.bodies.vel));
+        assert_eq!(bits(&dem.bodies.ang_mom), bits(&general.bodies.ang_mom));
+        assert_eq!(bits(&dem.bodies.omega), bits(&general.bodies.omega));
+        assert_eq!(bits(&dem.spheres.pos), bits(&general.spheres.pos));
+        assert_eq!(bits(&dem.spheres.vel), bits(&general.spheres.vel));
+        let q = |d: &DemState| -> Vec<[u64; 4]> {
+            d.bodies
+                .quat
+                .iter()
+                .map(|q| [q.w, q.i, q.j, q.k].map(f64::to_bits))
+                .collect()
+        };
+        assert_eq!(q(&dem), q(&general));
     }
 }
