@@ -9,12 +9,6 @@ use fluidbed_sim::dem::DemState;
 use std::time::Instant;
 
 fn main() {
-    if std::env::var("FTZ").is_ok() {
-        #[allow(deprecated)]
-        unsafe {
-            std::arch::x86_64::_mm_setcsr(std::arch::x86_64::_mm_getcsr() | 0x8040)
-        };
-    }
     let args: Vec<String> = std::env::args().collect();
     let which = args.get(1).map(String::as_str).unwrap_or("spheres");
     let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);

@@ -217,14 +217,12 @@ impl Coupling {
     /// cross-section once fluidized. The bottom layer's centre is where the fluid's discrete
     /// momentum balance starts (the first axial unknown sits above it), so this is the Δp
     /// that balances the drag and the walls' force (tests/coupled.rs). The pressure acts on
-    /// the grid's staircase of cells (per_layer dx²: 3.9 % below πR² at 7 across, 3.2 %
-    /// above at 13, 0.9 % below at 17), so the mean pressure is scaled by A_cells / πR²:
-    /// divided by πR² unscaled it misstated the force on the bed by those percentages.
+    /// the grid's staircase of cells ([`PipeGrid::layer_area_m2`], a few per cent off πR²),
+    /// so the mean pressure is scaled by A_cells / πR²: divided by πR² unscaled it misstated
+    /// the force on the bed by that much.
     pub fn pressure_drop_pa(&self) -> f64 {
         let g = &self.flow.grid;
         let mean_bottom = self.flow.p[..g.per_layer].iter().sum::<f64>() / g.per_layer as f64;
-        let a_cells = g.per_layer as f64 * g.dx_m * g.dx_m;
-        let a_circle = std::f64::consts::PI * g.radius_m * g.radius_m;
-        mean_bottom * self.rho_f * (a_cells / a_circle)
+        mean_bottom * self.rho_f * (g.layer_area_m2() / g.circle_area_m2())
     }
 }

@@ -244,9 +244,7 @@ impl Flow {
     /// Sets the inlet so that the mean velocity over the true circular cross-section is
     /// `u_mean` (the staircase area of the mask differs from πR²).
     pub fn set_inlet_mean_velocity(&mut self, u_mean: f64) {
-        let a_circle = std::f64::consts::PI * self.grid.radius_m * self.grid.radius_m;
-        let a_cells = self.grid.per_layer as f64 * self.grid.dx_m * self.grid.dx_m;
-        self.w_inlet = u_mean * a_circle / a_cells;
+        self.w_inlet = u_mean * self.grid.circle_area_m2() / self.grid.layer_area_m2();
     }
 
     /// Volume flow through the +z faces of axial layer `k` (m³/s).

@@ -90,6 +90,17 @@ impl PipeGrid {
     pub fn cell_volume(&self) -> f64 {
         self.dx_m * self.dx_m * self.dx_m
     }
+
+    /// Cross-section of one axial layer of fluid cells, the staircase (m²): a few per cent
+    /// off the circle's (−3.9 % at 7 across, +3.2 % at 13, −0.9 % at 17).
+    pub fn layer_area_m2(&self) -> f64 {
+        self.per_layer as f64 * self.dx_m * self.dx_m
+    }
+
+    /// Cross-section of the pipe, πR² (m²).
+    pub fn circle_area_m2(&self) -> f64 {
+        std::f64::consts::PI * self.radius_m * self.radius_m
+    }
 }
 
 #[cfg(test)]
@@ -111,7 +122,8 @@ mod tests {
         assert_eq!(g.len(), g.per_layer * g.nz);
         // The staircase area of a layer is 3.2 % above the circle's (tolerance 4 %): the
         // momentum solver must weight its wall cells to keep U exact.
-        let area = g.per_layer as f64 * g.dx_m * g.dx_m;
-        assert!((area / (std::f64::consts::PI * 0.0127f64.powi(2)) - 1.0).abs() < 0.04);
+        assert!(
+            (g.layer_area_m2() / (std::f64::consts::PI * 0.0127f64.powi(2)) - 1.0).abs() < 0.04
+        );
     }
 }

@@ -120,11 +120,13 @@ fn block(b: &mut KickBlock, c: &KickConstants) -> bool {
                 1.0 - 2.0 * (qi * qi + qj * qj),
             ];
             let lz = am[0] * e3_old[0] + am[1] * e3_old[1] + am[2] * e3_old[2];
+            // A turn about z alone: |t|² = t_z² and zero x, y parts, exactly as the general
+            // vector turn computes them (0 + 0 + t_z², 0 · s).
             let tz = lz * c.dt * (iz - ix);
-            let tz2 = 0.0 * 0.0 + 0.0 * 0.0 + tz * tz;
+            let tz2 = tz * tz;
             ok &= tz2 < SERIES_LIMIT;
             let (sz, cz) = series(tz2 * 0.25);
-            qq = qmul(qq, [cz, 0.0 * sz, 0.0 * sz, tz * sz]);
+            qq = qmul(qq, [cz, 0.0, 0.0, tz * sz]);
         }
         // One Newton step back to unit norm; |q|² summed in nalgebra's order (i² + k²) +
         // (j² + w²), found by comparing bits over 10⁵ random quaternions.

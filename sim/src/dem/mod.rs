@@ -697,23 +697,43 @@ impl BodyChunk<'_> {
                 blk.quat[2][l],
                 blk.quat[3][l],
             ));
-            let k0 = self.first[b] as usize - self.s_first;
-            let k1 = self.first.get(b + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
+            let spheres = self.spheres_of(b);
             if kind == BodyKind::LoneSphere {
-                self.arm[k0] = Vector3::zeros();
-                self.spos[k0] = x;
-                self.svel[k0] = v;
-                continue;
-            }
-            let e3 = lane(&blk.e3, l);
-            for k in k0..k1 {
-                let arm = e3 * self.offset[k].z;
-                self.arm[k] = arm;
-                self.spos[k] = x + arm;
-                self.svel[k] = v + w.cross(&arm);
+                self.place_lone(spheres.start, x, v);
+            } else {
+                self.place_on_axis(spheres, x, v, w, lane(&blk.e3, l));
             }
         }
         true
+    }
+
+    fn spheres_of(&self, i: usize) -> std::ops::Range<usize> {
+        chunk_spheres(self.first, i, self.s_first, self.s_end)
+    }
+
+    /// A lone sphere `k` at its body's centre `x`, moving with it.
+    fn place_lone(&mut self, k: usize, x: Vector3<f64>, v: Vector3<f64>) {
+        self.arm[k] = Vector3::zeros();
+        self.spos[k] = x;
+        self.svel[k] = v;
+    }
+
+    /// Spheres on the body z axis `e3` of a body at `x`, `v`, `w`: arm = z e3, the same bits
+    /// as R (0, 0, z).
+    fn place_on_axis(
+        &mut self,
+        spheres: std::ops::Range<usize>,
+        x: Vector3<f64>,
+        v: Vector3<f64>,
+        w: Vector3<f64>,
+        e3: Vector3<f64>,
+    ) {
+        for k in spheres {
+            let arm = e3 * self.offset[k].z;
+            self.arm[k] = arm;
+            self.spos[k] = x + arm;
+            self.svel[k] = v + w.cross(&arm);
+        }
     }
 
     /// Body i alone.
@@ -737,33 +757,24 @@ impl BodyChunk<'_> {
         self.ang[i] = l;
         self.pos[i] = x;
         self.quat[i] = q;
-        let k0 = self.first[i] as usize - self.s_first;
-        let k1 = self.first.get(i + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
+        let spheres = self.spheres_of(i);
         match kinds[t] {
             BodyKind::LoneSphere => {
                 // Its centre is the body's; no rotation matrix needed.
                 self.omega[i] = l * tpl.inv_inertia.x;
-                self.arm[k0] = Vector3::zeros();
-                self.spos[k0] = x;
-                self.svel[k0] = v;
+                self.place_lone(spheres.start, x, v);
             }
             BodyKind::AxialTop => {
-                // Spheres on the body z axis: arm = z e3, the same bits as R (0, 0, z).
                 let e3 = rotation::body_z_axis(&q);
                 let w = rotation::omega_of_top(&e3, &l, &tpl.inv_inertia);
                 self.omega[i] = w;
-                for k in k0..k1 {
-                    let arm = e3 * self.offset[k].z;
-                    self.arm[k] = arm;
-                    self.spos[k] = x + arm;
-                    self.svel[k] = v + w.cross(&arm);
-                }
+                self.place_on_axis(spheres, x, v, w, e3);
             }
             BodyKind::General => {
                 let rot = q.to_rotation_matrix().into_inner();
                 let w = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
                 self.omega[i] = w;
-                for k in k0..k1 {
+                for k in spheres {
                     let arm = rot * self.offset[k];
                     self.arm[k] = arm;
                     self.spos[k] = x + arm;
@@ -840,11 +851,9 @@ impl FinishChunk<'_> {
         }
         for i in 0..self.force.len() {
             let tpl = &templates[self.template[i] as usize];
-            let k0 = self.first[i] as usize - self.s_first;
-            let k1 = self.first.get(i + 1).map_or(self.s_end, |&e| e as usize) - self.s_first;
             let mut f = g * tpl.mass_kg;
             let mut tq = Vector3::zeros();
-            for k in k0..k1 {
+            for k in chunk_spheres(self.first, i, self.s_first, self.s_end) {
                 let fk = self.sforce[k] + self.ext[k];
                 f += fk;
                 tq += self.arm[k].cross(&fk) + self.storque[k];
@@ -868,6 +877,14 @@ impl FinishChunk<'_> {
             };
         }
     }
+}
+
+/// A chunk's indices of its body i's spheres, from the chunk's `first` sphere of each body
+/// (global indices) and the chunk's sphere range `s_first..s_end`.
+fn chunk_spheres(first: &[u32], i: usize, s_first: usize, s_end: usize) -> std::ops::Range<usize> {
+    let k0 = first[i] as usize - s_first;
+    let k1 = first.get(i + 1).map_or(s_end, |&e| e as usize) - s_first;
+    k0..k1
 }
 
 /// Contiguous body ranges, one per thread, and the sphere ranges they own.
