@@ -5,6 +5,7 @@
 //! used, so every CPU rounds the same and results do not depend on the lanes.
 
 use super::contact::ContactMaterial;
+use super::simd::on_widest_simd;
 use nalgebra::Vector3;
 
 /// Contacts per block: the SIMD width of AVX-512 in f64.
@@ -320,49 +321,12 @@ fn run_pass<P: Pass>(blocks: &mut [Block], pass: &P) {
     }
 }
 
-/// The block loops, each compiled for AVX-512, AVX2 and the baseline; [`simd_level`] picks.
-macro_rules! with_features {
-    ($name:ident, $feat:literal) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $feat)]
-        unsafe fn $name<P: Pass>(blocks: &mut [Block], pass: &P) {
-            run_pass(blocks, pass)
-        }
-    };
-}
-with_features!(run_avx512, "avx512f");
-with_features!(run_avx2, "avx2");
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Simd {
-    Avx512,
-    Avx2,
-    Baseline,
-}
-
-/// The widest SIMD of this CPU.
-pub(crate) fn simd_level() -> Simd {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return Simd::Avx512;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Simd::Avx2;
-        }
-    }
-    Simd::Baseline
-}
-
+/// The pass over the blocks, compiled for the widest SIMD of this CPU.
 fn dispatch<P: Pass>(blocks: &mut [Block], pass: &P) {
-    match simd_level() {
-        // SAFETY: the CPU has the feature (checked by `simd_level`).
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { run_avx512(blocks, pass) },
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { run_avx2(blocks, pass) },
-        _ => run_pass(blocks, pass),
-    }
+    on_widest_simd(
+        #[inline(always)]
+        || run_pass(blocks, pass),
+    )
 }
 
 #[cfg(test)]

@@ -5,7 +5,8 @@
 //! eight chains run in parallel. Every lane does the scalar path's operations in the same
 //! order and without fused multiply-add, so the results are the same bits (tested below).
 
-use super::contact_batch::{simd_level, Simd, LANES};
+use super::contact_batch::LANES;
+use super::simd::on_widest_simd;
 
 type Lanes = [f64; LANES];
 
@@ -51,27 +52,11 @@ pub struct KickConstants {
 /// Kicks and drifts the block; false (and the block untouched in its outputs' meaning) when
 /// some lane turns by more than the series covers — then the caller takes the scalar path.
 pub fn kick_drift_block(b: &mut KickBlock, c: &KickConstants) -> bool {
-    match simd_level() {
-        // SAFETY: the CPU has the feature (checked by `simd_level`).
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { block_avx512(b, c) },
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { block_avx2(b, c) },
-        _ => block(b, c),
-    }
+    on_widest_simd(
+        #[inline(always)]
+        || block(b, c),
+    )
 }
-
-macro_rules! with_features {
-    ($name:ident, $feat:literal) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $feat)]
-        unsafe fn $name(b: &mut KickBlock, c: &KickConstants) -> bool {
-            block(b, c)
-        }
-    };
-}
-with_features!(block_avx512, "avx512f");
-with_features!(block_avx2, "avx2");
 
 /// sin(θ/2)/θ and cos(θ/2) from x = θ²/4: `rotation::turn`'s series, same operations.
 #[inline(always)]

@@ -12,6 +12,7 @@ pub mod insert;
 pub mod kick_lanes;
 pub mod neighbor;
 pub mod rotation;
+pub mod simd;
 pub mod walls;
 
 use crate::team::SpinTeam;
