@@ -48,6 +48,33 @@ pub struct Coupling {
     prev_cell_velocity: Vec<[f64; 3]>,
     /// Statistics of the latest pressure solve (the blow-up guard reads them).
     pub last_solve: Option<SolveStats>,
+    /// What the spheres read from each cell, filled at the cells they read (not serialized:
+    /// refilled at every exchange).
+    #[serde(skip)]
+    readings: CellReadings,
+}
+
+/// The fluid at the cells the spheres read, computed once per cell and exchange: several
+/// spheres read each cell.
+#[derive(Debug, Clone, Default)]
+struct CellReadings {
+    /// Per cell (valid at the cells of `cells` only).
+    at: Vec<CellReading>,
+    /// The cells read, each once.
+    cells: Vec<u32>,
+    /// Whether a cell is in `cells`.
+    listed: Vec<bool>,
+}
+
+/// What a sphere reads from one cell.
+#[derive(Debug, Clone, Copy, Default)]
+struct CellReading {
+    /// Interstitial velocity (m/s).
+    velocity: Vector3<f64>,
+    /// ∇(p/ρ) (m/s²).
+    pressure_gradient: Vector3<f64>,
+    /// C Du/Dt + ν∇²u (m/s²).
+    acceleration: Vector3<f64>,
 }
 
 impl Coupling {
@@ -81,6 +108,7 @@ impl Coupling {
             static_force: Vec::new(),
             prev_cell_velocity: Vec::new(),
             last_solve: None,
+            readings: CellReadings::default(),
         }
     }
 
@@ -99,7 +127,8 @@ impl Coupling {
         self.beta.resize(n, 0.0);
         self.u_fluid.resize(n, Vector3::zeros());
         self.static_force.resize(n, Vector3::zeros());
-        let (fluid_accel, viscous_accel) = self.fluid_accelerations();
+        self.read_cells();
+        let readings = &self.readings.at;
         for k in 0..n {
             let cells = self.void_fraction.cells_of(k);
             let inv = 1.0 / cells.len().max(1) as f64;
@@ -116,11 +145,11 @@ impl Coupling {
             let mut accel = Vector3::zeros();
             for &c in seen {
                 let c = c as usize;
+                let at = &readings[c];
                 eps += self.void_fraction.eps[c];
-                uf += Vector3::from(self.flow.cell_velocity(c));
-                grad += Vector3::from(self.flow.pressure_gradient(c));
-                accel += Vector3::from(fluid_accel[c]) * self.added_mass
-                    + Vector3::from(viscous_accel[c]);
+                uf += at.velocity;
+                grad += at.pressure_gradient;
+                accel += at.acceleration;
             }
             // CFDEM clamps the drag's void fraction to [0.3, 1].
             let eps = (eps * inv_seen).clamp(0.3, 1.0);
@@ -168,39 +197,73 @@ impl Coupling {
         self.apply_forces(dem);
     }
 
-    /// Per cell, the fluid's material acceleration Du/Dt = ∂u/∂t + (u·∇)u since the previous
-    /// exchange and the viscous acceleration ν∇²u (0 when the force is off) (m/s²); keeps the
-    /// velocities for the next exchange.
-    fn fluid_accelerations(&mut self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        if self.added_mass == 0.0 && !self.viscous_force {
-            // Neither force acts: skip the finite differences over every cell.
-            let zeros = vec![[0.0; 3]; self.flow.grid.len()];
-            return (zeros.clone(), zeros);
+    /// The cells the spheres read (their spread cells, or their centre cells) into
+    /// `readings.cells`, and what they read there into `readings.at`: the velocity, the
+    /// pressure gradient, and C Du/Dt + ν∇²u, with the material acceleration Du/Dt = ∂u/∂t +
+    /// (u·∇)u since the previous exchange and the viscous acceleration ν∇²u (0 when its force
+    /// is off). Keeps the cell velocities for the next exchange's ∂u/∂t.
+    fn read_cells(&mut self) {
+        let ncell = self.flow.grid.len();
+        let r = &mut self.readings;
+        r.at.resize(ncell, CellReading::default());
+        r.listed.clear();
+        r.listed.resize(ncell, false);
+        r.cells.clear();
+        for k in 0..self.void_fraction.len() {
+            let centre = [self.void_fraction.centre_of(k)];
+            let seen: &[u32] = match self.sampling {
+                FluidSampling::Spread => self.void_fraction.cells_of(k),
+                FluidSampling::Centre => &centre,
+            };
+            for &c in seen {
+                if !std::mem::replace(&mut r.listed[c as usize], true) {
+                    r.cells.push(c);
+                }
+            }
         }
-        let now = self.flow.cell_velocities();
-        let (adv, lap) = self.flow.advection_and_laplacian(&now);
+        let accelerations = self.added_mass != 0.0 || self.viscous_force;
+        let now = if accelerations {
+            self.flow.cell_velocities()
+        } else {
+            Vec::new()
+        };
         let dt = self.flow.params.dt_s;
         let nu = self.flow.params.nu_m2_s;
         let have_prev = self.prev_cell_velocity.len() == now.len();
-        let material: Vec<[f64; 3]> = (0..now.len())
-            .map(|c| {
-                [0, 1, 2].map(|i| {
+        for &c in &r.cells {
+            let c = c as usize;
+            let (velocity, acceleration) = if accelerations {
+                let (adv, lap) = self.flow.advection_and_laplacian_at(&now, c);
+                let material = [0, 1, 2].map(|i| {
                     let ddt = if have_prev {
                         (now[c][i] - self.prev_cell_velocity[c][i]) / dt
                     } else {
                         0.0
                     };
-                    ddt + adv[c][i]
-                })
-            })
-            .collect();
-        let viscous = if self.viscous_force {
-            lap.iter().map(|l| l.map(|v| nu * v)).collect()
-        } else {
-            vec![[0.0; 3]; now.len()]
-        };
-        self.prev_cell_velocity = now;
-        (material, viscous)
+                    ddt + adv[i]
+                });
+                let viscous = if self.viscous_force {
+                    lap.map(|v| nu * v)
+                } else {
+                    [0.0; 3]
+                };
+                (
+                    now[c],
+                    Vector3::from(material) * self.added_mass + Vector3::from(viscous),
+                )
+            } else {
+                // Neither force acts: no finite differences.
+                (self.flow.cell_velocity(c), Vector3::zeros())
+            };
+            r.at[c] = CellReading {
+                velocity: Vector3::from(velocity),
+                pressure_gradient: Vector3::from(self.flow.pressure_gradient(c)),
+                acceleration,
+            };
+        }
+        if accelerations {
+            self.prev_cell_velocity = now;
+        }
     }
 
     /// Sets each sphere's external force from the held β, u_f and static force, with the

@@ -45,17 +45,36 @@ pub struct Flow {
     pub p: Vec<f64>,
     /// Velocity through the inlet faces (m/s), uniform (superficial: no particles below).
     pub w_inlet: f64,
-    /// Void fraction ε per cell (1 without particles).
-    pub eps: Vec<f64>,
+    /// Void fraction ε per cell (1 without particles); set by [`Flow::set_particles`] only, which keeps the face values in step.
+    pub(crate) eps: Vec<f64>,
     /// Drag coefficient K = Σβ / (ρ V_cell) of the particles in each cell (1/s).
-    pub ksl: Vec<f64>,
+    pub(crate) ksl: Vec<f64>,
     /// β-weighted particle velocity in each cell (m/s).
-    pub us: Vec<[f64; 3]>,
+    pub(crate) us: Vec<[f64; 3]>,
     nb: Vec<[u32; 6]>,
     /// Wall fraction θ ∈ (0, 1] toward −x, +x, −y, +y for the w faces (1 = fluid neighbour).
     wall_theta: Vec<[f64; 4]>,
     pressure: PressureOperator,
     time_s: f64,
+    /// Face values and work arrays of the steps (not serialized: refilled when missing).
+    #[serde(skip)]
+    work: StepWork,
+}
+
+/// Work arrays of [`Flow::step`], kept from step to step so that it neither allocates nor
+/// recomputes a face value per use.
+#[derive(Debug, Clone, Default)]
+struct StepWork {
+    /// ε and K at the + faces of each cell (see [`Flow::face`]), of the current `eps` and
+    /// `ksl` (set by [`Flow::set_particles`]; empty when not yet computed).
+    eps_face: Vec<[f64; 3]>,
+    ksl_face: Vec<[f64; 3]>,
+    /// Superficial velocity through the + faces ([`Flow::face_flux`]) of the current field.
+    flux: Vec<[f64; 3]>,
+    /// The predictor's new face velocities.
+    u: Vec<f64>,
+    v: Vec<f64>,
+    w: Vec<f64>,
 }
 
 impl Flow {
@@ -112,6 +131,7 @@ impl Flow {
             grid,
             params,
             time_s: 0.0,
+            work: StepWork::default(),
         }
     }
 
@@ -121,16 +141,15 @@ impl Flow {
         self.eps = eps;
         self.ksl = ksl;
         self.us = us;
+        let mut work = std::mem::take(&mut self.work);
+        self.fill_faces(&mut work);
         let dt = self.params.dt_s;
-        let coef: Vec<[f64; 3]> = (0..self.grid.len())
-            .map(|c| {
-                [0, 1, 2].map(|axis| {
-                    let (e, k) = (self.face(&self.eps, c, axis), self.face(&self.ksl, c, axis));
-                    e / (1.0 + dt * k / e)
-                })
-            })
-            .collect();
-        self.pressure = PressureOperator::new(&self.grid, |c, axis| coef[c][axis]);
+        let (eps_face, ksl_face) = (&work.eps_face, &work.ksl_face);
+        self.pressure.set_coefficients(&self.grid, |c, axis| {
+            let (e, k) = (eps_face[c][axis], ksl_face[c][axis]);
+            e / (1.0 + dt * k / e)
+        });
+        self.work = work;
     }
 
     /// Value of a cell field at the + face of c along `axis` (mean of the two cells; the
@@ -190,29 +209,32 @@ impl Flow {
     /// predictor), at the inlet the reflection about the inlet velocity, at the outlet the
     /// cell's own value (zero gradient).
     pub fn advection_and_laplacian(&self, uc: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        let n = self.grid.len();
+        (0..self.grid.len())
+            .map(|c| self.advection_and_laplacian_at(uc, c))
+            .unzip()
+    }
+
+    /// [`Flow::advection_and_laplacian`] at cell c alone.
+    pub fn advection_and_laplacian_at(&self, uc: &[[f64; 3]], c: usize) -> ([f64; 3], [f64; 3]) {
         let inv_dx = 1.0 / self.grid.dx_m;
         let inlet = [0.0, 0.0, self.w_inlet];
-        let mut adv = vec![[0.0; 3]; n];
-        let mut lap = vec![[0.0; 3]; n];
-        for c in 0..n {
-            let nbc = self.nb[c];
-            let me = uc[c];
-            let neighbour = |d: usize| -> [f64; 3] {
-                match (nbc[d], d) {
-                    (NONE, 0..=3) => me.map(|v| v * (1.0 - 1.0 / self.wall_theta[c][d])),
-                    (NONE, 4) => [0, 1, 2].map(|i| 2.0 * inlet[i] - me[i]),
-                    (NONE, _) => me,
-                    (x, _) => uc[x as usize],
-                }
-            };
-            for axis in 0..3 {
-                let (lo, hi) = (neighbour(2 * axis), neighbour(2 * axis + 1));
-                for i in 0..3 {
-                    let d1 = (hi[i] - lo[i]) * 0.5 * inv_dx;
-                    adv[c][i] += me[axis] * d1;
-                    lap[c][i] += (hi[i] - 2.0 * me[i] + lo[i]) * inv_dx * inv_dx;
-                }
+        let (mut adv, mut lap) = ([0.0; 3], [0.0; 3]);
+        let nbc = self.nb[c];
+        let me = uc[c];
+        let neighbour = |d: usize| -> [f64; 3] {
+            match (nbc[d], d) {
+                (NONE, 0..=3) => me.map(|v| v * (1.0 - 1.0 / self.wall_theta[c][d])),
+                (NONE, 4) => [0, 1, 2].map(|i| 2.0 * inlet[i] - me[i]),
+                (NONE, _) => me,
+                (x, _) => uc[x as usize],
+            }
+        };
+        for axis in 0..3 {
+            let (lo, hi) = (neighbour(2 * axis), neighbour(2 * axis + 1));
+            for i in 0..3 {
+                let d1 = (hi[i] - lo[i]) * 0.5 * inv_dx;
+                adv[i] += me[axis] * d1;
+                lap[i] += (hi[i] - 2.0 * me[i] + lo[i]) * inv_dx * inv_dx;
             }
         }
         (adv, lap)
@@ -254,6 +276,30 @@ impl Flow {
         range.map(|c| self.face_flux(c, 2)).sum::<f64>() * a
     }
 
+    /// ε and K at the + faces of every cell into `work` (the values [`Flow::face`] gives).
+    /// They change only with the particles: [`Flow::set_particles`] fills them, and a step
+    /// when they are missing (a new or deserialized flow).
+    fn fill_faces(&self, work: &mut StepWork) {
+        let n = self.grid.len();
+        work.eps_face.clear();
+        work.ksl_face.clear();
+        work.eps_face
+            .extend((0..n).map(|c| [0, 1, 2].map(|axis| self.face(&self.eps, c, axis))));
+        work.ksl_face
+            .extend((0..n).map(|c| [0, 1, 2].map(|axis| self.face(&self.ksl, c, axis))));
+    }
+
+    /// The fluxes ε_f u through the + faces of the current face velocities into `work.flux`.
+    fn fill_fluxes(&self, work: &mut StepWork) {
+        work.flux.clear();
+        work.flux.extend(
+            work.eps_face
+                .iter()
+                .zip(self.u.iter().zip(&self.v).zip(&self.w))
+                .map(|(e, ((u, v), w))| [e[0] * u, e[1] * v, e[2] * w]),
+        );
+    }
+
     /// One time step: predictor, then projection. Returns the pressure-solve statistics.
     pub fn step(&mut self) -> SolveStats {
         let n = self.grid.len();
@@ -262,9 +308,15 @@ impl Flow {
         let nu = self.params.nu_m2_s;
         let inv_dx = 1.0 / dx;
         let inv_dx2 = inv_dx * inv_dx;
-        let mut w_new = vec![0.0; n];
-        let mut u_new = vec![0.0; n];
-        let mut v_new = vec![0.0; n];
+        let mut work = std::mem::take(&mut self.work);
+        if work.eps_face.len() != n {
+            self.fill_faces(&mut work);
+        }
+        self.fill_fluxes(&mut work);
+        for buf in [&mut work.u, &mut work.v, &mut work.w] {
+            buf.resize(n, 0.0);
+        }
+        let flux = &work.flux;
         for c in 0..n {
             let nbc = self.nb[c];
             // --- axial velocity at the +z face of c.
@@ -296,21 +348,21 @@ impl Flow {
             // w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y does not conserve momentum where ε varies (bed
             // top, plug edges): there it put ≈ 10 % of the bed's weight into the pressure
             // drop.
-            let (e, k) = (self.face(&self.eps, c, 2), self.face(&self.ksl, c, 2));
+            let (e, k) = (work.eps_face[c][2], work.ksl_face[c][2]);
             let above = (nbc[5] != NONE).then_some(nbc[5] as usize);
             let f_below = if nbc[4] == NONE {
                 self.w_inlet
             } else {
-                self.face_flux(nbc[4] as usize, 2)
+                flux[nbc[4] as usize][2]
             };
             let mean = |here: f64, up: Option<f64>| up.map_or(here, |u| 0.5 * (here + u));
-            let f_here = self.face_flux(c, 2);
+            let f_here = flux[c][2];
             let flux_bottom = 0.5 * (f_below + f_here);
-            let flux_top = mean(f_here, above.map(|a| self.face_flux(a, 2)));
+            let flux_top = mean(f_here, above.map(|a| flux[a][2]));
             let mut inflow =
                 flux_bottom.max(0.0) * (wc - w_below) + flux_top.min(0.0) * (w_above - wc);
             for axis in 0..2 {
-                let f = |x: usize| self.face_flux(x, axis);
+                let f = |x: usize| flux[x][axis];
                 let side = |x: u32| (x != NONE).then_some(x as usize);
                 // + side: the +faces of c and of the cell above.
                 let plus = mean(f(c), above.map(f));
@@ -326,12 +378,12 @@ impl Flow {
             }
             let advection = inflow * inv_dx / e;
             let drag = dt * k / e;
-            w_new[c] =
+            work.w[c] =
                 (wc + dt * (nu * lap - advection) + drag * self.face_us(c, 2)) / (1.0 + drag);
             // --- transverse velocities at the +x and +y faces (0 on wall faces).
             for (vel, out, d, axis) in [
-                (&self.u, &mut u_new, 1usize, 0usize),
-                (&self.v, &mut v_new, 3, 1),
+                (&self.u, &mut work.u, 1usize, 0usize),
+                (&self.v, &mut work.v, 3, 1),
             ] {
                 if nbc[d] == NONE {
                     out[c] = 0.0;
@@ -350,18 +402,20 @@ impl Flow {
                 }
                 let wbar = 0.5 * (wc + self.w[nbc[d] as usize]);
                 let dvdz = self.upwind_diff(vel, c, 4, wbar, vc) * inv_dx;
-                let (e, k) = (self.face(&self.eps, c, axis), self.face(&self.ksl, c, axis));
+                let (e, k) = (work.eps_face[c][axis], work.ksl_face[c][axis]);
                 let drag = dt * k / e;
                 out[c] = (vc + dt * (nu * lap - wbar * dvdz) + drag * self.face_us(c, axis))
                     / (1.0 + drag);
             }
         }
-        self.u = u_new;
-        self.v = v_new;
-        self.w = w_new;
+        std::mem::swap(&mut self.u, &mut work.u);
+        std::mem::swap(&mut self.v, &mut work.v);
+        std::mem::swap(&mut self.w, &mut work.w);
         // Projection: A φ = −∇·u*/dt, then u −= dt ∇φ.
-        let div: Vec<f64> = (0..n).map(|c| self.divergence(c)).collect();
-        let source: Vec<f64> = div.iter().map(|d| d / dt).collect();
+        self.fill_fluxes(&mut work);
+        let source: Vec<f64> = (0..n)
+            .map(|c| self.divergence_with(c, |x, axis| work.flux[x][axis]) / dt)
+            .collect();
         let b = self.pressure.rhs(&source, 0.0);
         let stats = self
             .pressure
@@ -369,10 +423,8 @@ impl Flow {
         for c in 0..n {
             let nbc = self.nb[c];
             let pc = self.p[c];
-            let a = [0, 1, 2].map(|axis| {
-                let (e, k) = (self.face(&self.eps, c, axis), self.face(&self.ksl, c, axis));
-                dt / (1.0 + dt * k / e)
-            });
+            let (e, k) = (work.eps_face[c], work.ksl_face[c]);
+            let a = [0, 1, 2].map(|axis| dt / (1.0 + dt * k[axis] / e[axis]));
             if nbc[1] != NONE {
                 self.u[c] -= a[0] * (self.p[nbc[1] as usize] - pc) * inv_dx;
             }
@@ -386,23 +438,28 @@ impl Flow {
             };
             self.w[c] -= a[2] * grad;
         }
+        self.work = work;
         self.time_s += dt;
         stats
     }
 
     /// ∇·(ε u) of cell c (1/s).
     pub fn divergence(&self, c: usize) -> f64 {
+        self.divergence_with(c, |x, axis| self.face_flux(x, axis))
+    }
+
+    /// ∇·(ε u) of cell c (1/s) from the + face fluxes `flux(cell, axis)`.
+    #[inline]
+    fn divergence_with(&self, c: usize, flux: impl Fn(usize, usize) -> f64) -> f64 {
         let nbc = self.nb[c];
         // Flux in through the − face: the − neighbour's + face (0 at the wall, U at the inlet).
         let inflow = |axis: usize| match nbc[2 * axis] {
             NONE if axis == 2 => self.w_inlet,
             NONE => 0.0,
-            x => self.face_flux(x as usize, axis),
+            x => flux(x as usize, axis),
         };
         // Summed in this order (x, y, z) so results stay bit-for-bit those of earlier runs.
-        (self.face_flux(c, 0) - inflow(0) + self.face_flux(c, 1) - inflow(1) + self.face_flux(c, 2)
-            - inflow(2))
-            / self.grid.dx_m
+        (flux(c, 0) - inflow(0) + flux(c, 1) - inflow(1) + flux(c, 2) - inflow(2)) / self.grid.dx_m
     }
 
     /// Upwind difference of `field` at c along the direction pair starting at `minus`

@@ -99,6 +99,30 @@ impl Stencil {
         }
     }
 
+    /// Refills the coefficients of this operator's topology with the values [`Stencil::new`]
+    /// gives for `dirichlet` and the + face coefficients `up(c)` (used only where the face
+    /// exists), in the same order of operations: the same bits, without rebuilding the
+    /// neighbour lists.
+    fn refill(&mut self, dirichlet: &[f64], up: impl Fn(usize) -> [f64; 3]) {
+        self.diag.copy_from_slice(dirichlet);
+        for c in 0..self.diag.len() {
+            let faces = up(c);
+            for (axis, a) in faces.into_iter().enumerate() {
+                let u = self.nb[c][UP.start + axis] as usize;
+                if u == c {
+                    continue;
+                }
+                self.coef[c][UP.start + axis] = a;
+                self.coef[u][DOWN.start + axis] = a;
+                self.diag[c] += a;
+                self.diag[u] += a;
+            }
+        }
+        for (inv, d) in self.inv_diag.iter_mut().zip(&self.diag) {
+            *inv = 1.0 / d;
+        }
+    }
+
     fn len(&self) -> usize {
         self.diag.len()
     }
@@ -213,6 +237,32 @@ impl Stencil {
             [0, 1, 2].map(|axis| (up[c][axis], coef[c][axis]))
         });
         (op, coarse_dirichlet)
+    }
+
+    /// Refills `coarse`, this operator's Galerkin operator over `aggregate` (made by
+    /// [`Stencil::galerkin`]), for this operator's current coefficients and Dirichlet part
+    /// `dirichlet`, as `galerkin` would; returns the coarse Dirichlet part.
+    fn refill_galerkin(
+        &self,
+        aggregate: &[u32],
+        coarse: &mut Stencil,
+        dirichlet: &[f64],
+    ) -> Vec<f64> {
+        let n_coarse = coarse.len();
+        let mut coef = vec![[0.0; 3]; n_coarse];
+        let mut coarse_dirichlet = vec![0.0; n_coarse];
+        for c in 0..self.len() {
+            let ac = aggregate[c] as usize;
+            coarse_dirichlet[ac] += dirichlet[c];
+            let faces = self.nb[c][UP].iter().zip(&self.coef[c][UP]);
+            for (sum, (&nb, &a)) in coef[ac].iter_mut().zip(faces) {
+                if aggregate[nb as usize] as usize != ac {
+                    *sum += a;
+                }
+            }
+        }
+        coarse.refill(&coarse_dirichlet, |c| coef[c]);
+        coarse_dirichlet
     }
 }
 
@@ -345,6 +395,19 @@ impl Multigrid {
         }
         let coarsest = BandCholesky::new(levels.last().map_or(fine, |l| &l.op));
         Multigrid { levels, coarsest }
+    }
+
+    /// Refills the hierarchy below `fine` (whose Dirichlet part is `dirichlet`) for its
+    /// current coefficients: what [`Multigrid::new`] gives, keeping the aggregates.
+    fn refill(&mut self, fine: &Stencil, dirichlet: &[f64]) {
+        let mut above = fine;
+        let mut above_dirichlet = dirichlet.to_vec();
+        for level in &mut self.levels {
+            above_dirichlet =
+                above.refill_galerkin(&level.aggregate, &mut level.op, &above_dirichlet);
+            above = &level.op;
+        }
+        self.coarsest = BandCholesky::new(above);
     }
 
     /// x = B b, one V-cycle from x = 0 on the fine operator `fine`; returns b·x and leaves
@@ -523,6 +586,24 @@ impl PressureOperator {
             multigrid,
             scratch: Scratch::default(),
         }
+    }
+
+    /// Sets new face coefficients `d_face(c, axis)` on the same grid: the operator
+    /// [`PressureOperator::new`] builds, bit for bit, without rebuilding its neighbour lists
+    /// and aggregates (the particles change the coefficients every fluid step, never the
+    /// grid).
+    pub fn set_coefficients(&mut self, grid: &PipeGrid, d_face: impl Fn(usize, usize) -> f64) {
+        let inv_dx2 = 1.0 / (grid.dx_m * grid.dx_m);
+        for (c, o) in self.outlet.iter_mut().enumerate() {
+            if grid.cells[c][2] as usize == grid.nz - 1 {
+                *o = 2.0 * d_face(c, 2) * inv_dx2;
+            }
+        }
+        // Missing faces' values are computed and dropped: their coefficient stays 0.
+        self.fine.refill(&self.outlet, |c| {
+            [0, 1, 2].map(|axis| d_face(c, axis) * inv_dx2)
+        });
+        self.multigrid.refill(&self.fine, &self.outlet);
     }
 
     pub fn len(&self) -> usize {

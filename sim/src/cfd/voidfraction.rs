@@ -100,6 +100,15 @@ impl VoidFraction {
         }
     }
 
+    /// Number of spheres spread.
+    pub fn len(&self) -> usize {
+        self.centre.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.centre.is_empty()
+    }
+
     /// Cells of sphere `s`.
     pub fn cells_of(&self, s: usize) -> &[u32] {
         &self.cells[self.start[s]..self.start[s + 1]]
