@@ -65,10 +65,17 @@ pub struct Flow {
 /// recomputes a face value per use.
 #[derive(Debug, Clone, Default)]
 struct StepWork {
-    /// ε and K at the + faces of each cell (see [`Flow::face`]), of the current `eps` and
-    /// `ksl` (set by [`Flow::set_particles`]; empty when not yet computed).
+    /// ε at the + faces of each cell (see [`Flow::face`]), of the current `eps` (set by
+    /// [`Flow::set_particles`]; empty when not yet computed).
     eps_face: Vec<[f64; 3]>,
-    ksl_face: Vec<[f64; 3]>,
+    /// The implicit drag dt K_f / ε_f of each + face, and the projection's
+    /// dt / (1 + dt K_f / ε_f), with the face values of K and ε: each is computed once per
+    /// fluid step (divisions are what the step's loops wait on).
+    drag_face: Vec<[f64; 3]>,
+    projection_face: Vec<[f64; 3]>,
+    /// Per cell and transverse direction, the wall ghost's factor 1 − 1/θ (see
+    /// `wall_theta`): fixed with the grid.
+    wall_ghost: Vec<[f64; 4]>,
     /// Superficial velocity through the + faces ([`Flow::face_flux`]) of the current field.
     flux: Vec<[f64; 3]>,
     /// The predictor's new face velocities.
@@ -143,11 +150,9 @@ impl Flow {
         self.us = us;
         let mut work = std::mem::take(&mut self.work);
         self.fill_faces(&mut work);
-        let dt = self.params.dt_s;
-        let (eps_face, ksl_face) = (&work.eps_face, &work.ksl_face);
+        let (eps_face, drag_face) = (&work.eps_face, &work.drag_face);
         self.pressure.set_coefficients(&self.grid, |c, axis| {
-            let (e, k) = (eps_face[c][axis], ksl_face[c][axis]);
-            e / (1.0 + dt * k / e)
+            eps_face[c][axis] / (1.0 + drag_face[c][axis])
         });
         self.work = work;
     }
@@ -276,17 +281,23 @@ impl Flow {
         range.map(|c| self.face_flux(c, 2)).sum::<f64>() * a
     }
 
-    /// ε and K at the + faces of every cell into `work` (the values [`Flow::face`] gives).
-    /// They change only with the particles: [`Flow::set_particles`] fills them, and a step
-    /// when they are missing (a new or deserialized flow).
+    /// The face values of ε, the drag and the projection factor into `work` (see
+    /// [`StepWork`]). They change only with the particles: [`Flow::set_particles`] fills
+    /// them, and a step when they are missing (a new or deserialized flow).
     fn fill_faces(&self, work: &mut StepWork) {
         let n = self.grid.len();
+        let dt = self.params.dt_s;
         work.eps_face.clear();
-        work.ksl_face.clear();
-        work.eps_face
-            .extend((0..n).map(|c| [0, 1, 2].map(|axis| self.face(&self.eps, c, axis))));
-        work.ksl_face
-            .extend((0..n).map(|c| [0, 1, 2].map(|axis| self.face(&self.ksl, c, axis))));
+        work.drag_face.clear();
+        work.projection_face.clear();
+        for c in 0..n {
+            let e = [0, 1, 2].map(|axis| self.face(&self.eps, c, axis));
+            let k = [0, 1, 2].map(|axis| self.face(&self.ksl, c, axis));
+            let drag = [0, 1, 2].map(|axis| dt * k[axis] / e[axis]);
+            work.eps_face.push(e);
+            work.drag_face.push(drag);
+            work.projection_face.push(drag.map(|d| dt / (1.0 + d)));
+        }
     }
 
     /// The fluxes ε_f u through the + faces of the current face velocities into `work.flux`.
@@ -312,6 +323,14 @@ impl Flow {
         if work.eps_face.len() != n {
             self.fill_faces(&mut work);
         }
+        if work.wall_ghost.len() != n {
+            work.wall_ghost.clear();
+            work.wall_ghost.extend(
+                self.wall_theta
+                    .iter()
+                    .map(|th| th.map(|t| 1.0 - 1.0 / t)),
+            );
+        }
         self.fill_fluxes(&mut work);
         for buf in [&mut work.u, &mut work.v, &mut work.w] {
             buf.resize(n, 0.0);
@@ -332,9 +351,9 @@ impl Flow {
                 self.w[nbc[5] as usize]
             };
             let mut lap = (w_above - 2.0 * wc + w_below) * inv_dx2;
-            for (&nd, &th) in nbc[..4].iter().zip(&self.wall_theta[c]) {
+            for (&nd, &ghost) in nbc[..4].iter().zip(&work.wall_ghost[c]) {
                 let wn = if nd == NONE {
-                    wc * (1.0 - 1.0 / th) // ghost: linear through 0 at the wall
+                    wc * ghost // linear through 0 at the wall
                 } else {
                     self.w[nd as usize]
                 };
@@ -348,7 +367,7 @@ impl Flow {
             // w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y does not conserve momentum where ε varies (bed
             // top, plug edges): there it put ≈ 10 % of the bed's weight into the pressure
             // drop.
-            let (e, k) = (work.eps_face[c][2], work.ksl_face[c][2]);
+            let (e, drag) = (work.eps_face[c][2], work.drag_face[c][2]);
             let above = (nbc[5] != NONE).then_some(nbc[5] as usize);
             let f_below = if nbc[4] == NONE {
                 self.w_inlet
@@ -377,7 +396,6 @@ impl Flow {
                 }
             }
             let advection = inflow * inv_dx / e;
-            let drag = dt * k / e;
             work.w[c] =
                 (wc + dt * (nu * lap - advection) + drag * self.face_us(c, 2)) / (1.0 + drag);
             // --- transverse velocities at the +x and +y faces (0 on wall faces).
@@ -402,8 +420,7 @@ impl Flow {
                 }
                 let wbar = 0.5 * (wc + self.w[nbc[d] as usize]);
                 let dvdz = self.upwind_diff(vel, c, 4, wbar, vc) * inv_dx;
-                let (e, k) = (work.eps_face[c][axis], work.ksl_face[c][axis]);
-                let drag = dt * k / e;
+                let drag = work.drag_face[c][axis];
                 out[c] = (vc + dt * (nu * lap - wbar * dvdz) + drag * self.face_us(c, axis))
                     / (1.0 + drag);
             }
@@ -423,8 +440,7 @@ impl Flow {
         for c in 0..n {
             let nbc = self.nb[c];
             let pc = self.p[c];
-            let (e, k) = (work.eps_face[c], work.ksl_face[c]);
-            let a = [0, 1, 2].map(|axis| dt / (1.0 + dt * k[axis] / e[axis]));
+            let a = work.projection_face[c];
             if nbc[1] != NONE {
                 self.u[c] -= a[0] * (self.p[nbc[1] as usize] - pc) * inv_dx;
             }
