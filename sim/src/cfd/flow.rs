@@ -325,11 +325,8 @@ impl Flow {
         }
         if work.wall_ghost.len() != n {
             work.wall_ghost.clear();
-            work.wall_ghost.extend(
-                self.wall_theta
-                    .iter()
-                    .map(|th| th.map(|t| 1.0 - 1.0 / t)),
-            );
+            work.wall_ghost
+                .extend(self.wall_theta.iter().map(|th| th.map(|t| 1.0 - 1.0 / t)));
         }
         self.fill_fluxes(&mut work);
         for buf in [&mut work.u, &mut work.v, &mut work.w] {
