@@ -136,7 +136,7 @@ pub fn run(a: &ReproduceArgs) -> CliResult {
                 plan.cases.join(", ")
             )));
         }
-        let m = run_case(&dir, name, &plan.set, false)?;
+        let m = run_case(&dir, name, &plan.set, false, 0)?;
         println!("{name}: {}", one_line(&m));
         return Ok(());
     }
@@ -217,6 +217,8 @@ fn run_all(dir: &Path, plan: &Plan, jobs: usize) -> CliResult {
     let failures = Mutex::new(Vec::new());
     let total = plan.cases.len();
     let quiet = jobs > 1;
+    // Several cases at once: one thread each (0: `simulate`'s default).
+    let threads = if jobs > 1 { 1 } else { 0 };
     std::thread::scope(|s| {
         for _ in 0..jobs.min(total) {
             s.spawn(|| loop {
@@ -225,7 +227,7 @@ fn run_all(dir: &Path, plan: &Plan, jobs: usize) -> CliResult {
                     break;
                 };
                 println!("[{}/{total}] {name}: running", i + 1);
-                match run_case(dir, name, &plan.set, quiet) {
+                match run_case(dir, name, &plan.set, quiet, threads) {
                     Ok(m) => println!("[{}/{total}] {name}: {}", i + 1, one_line(&m)),
                     Err(e) => {
                         println!("[{}/{total}] {name}: failed: {e}", i + 1);
@@ -249,8 +251,15 @@ fn run_all(dir: &Path, plan: &Plan, jobs: usize) -> CliResult {
     }
 }
 
-/// Runs (or resumes) one case and analyses it; writes DIR/cases/NAME/metrics.toml.
-fn run_case(dir: &Path, name: &str, set: &[String], quiet: bool) -> Result<CaseMetrics, CliError> {
+/// Runs (or resumes) one case with `threads` (as `simulate --threads`) and analyses it;
+/// writes DIR/cases/NAME/metrics.toml.
+fn run_case(
+    dir: &Path,
+    name: &str,
+    set: &[String],
+    quiet: bool,
+    threads: usize,
+) -> Result<CaseMetrics, CliError> {
     let input = dir.join("inputs").join(format!("{name}.toml"));
     let target = load_case(&input, set).map_err(|e| CliError::Input(e.to_string()))?;
     let run = dir.join("cases").join(name);
@@ -275,6 +284,8 @@ fn run_case(dir: &Path, name: &str, set: &[String], quiet: bool) -> Result<CaseM
     if quiet {
         words.push("--quiet".into());
     }
+    words.push("--threads".into());
+    words.push(threads.to_string());
     let start = Instant::now();
     crate::run_words(&words)?;
     let wall_s = start.elapsed().as_secs_f64();

@@ -35,9 +35,11 @@ pub struct SimulateArgs {
     /// output.checkpoint_s may be set.
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
-    /// Worker threads for the DEM (the same count gives identical output). Default 1: on
-    /// 2 cores the threaded step is not yet faster (see README, Speed).
-    #[arg(long, default_value_t = 1)]
+    /// Threads. With the fluid on, 2 or more run the fluid step on a thread of its own beside
+    /// the DEM, which gets the rest (1 and 2 give identical output); without, the DEM's workers
+    /// (the same count gives identical output). Default 0 = 2 with the fluid on, 1 without
+    /// (see README, Speed).
+    #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Overwrite a non-empty --out directory.
     #[arg(long)]
@@ -48,7 +50,7 @@ pub struct SimulateArgs {
 }
 
 pub fn run(args: &SimulateArgs) -> CliResult {
-    let threads = args.threads.max(1);
+    let threads = args.threads;
     let (dir, case, summary) = match (&args.resume, &args.case) {
         (Some(_), Some(_)) => {
             return Err(CliError::Input(
@@ -94,6 +96,10 @@ pub fn run(args: &SimulateArgs) -> CliResult {
         }
     };
     let us_per_step = summary.wall_s * 1e6 / summary.steps.max(1) as f64;
+    let threads = match fluidbed_sim::run::split_threads(&case, threads) {
+        (dem, true) => format!("{dem} DEM + 1 fluid"),
+        (dem, false) => dem.to_string(),
+    };
     println!(
         "{}: {} {}s, {:.3} s simulated ({} steps this call) in {:.1} s wall ({us_per_step:.1} µs/step, {threads} threads)",
         dir.display(),

@@ -38,11 +38,8 @@ pub struct Coupling {
     viscous_force: bool,
     /// The cells a sphere reads the fluid from.
     sampling: FluidSampling,
-    /// Drag coefficient β (kg/s) and fluid velocity per sphere, held between exchanges.
-    beta: Vec<f64>,
-    u_fluid: Vec<Vector3<f64>>,
-    /// Buoyancy, pressure-gradient, viscous and added-mass (fluid part) force per sphere (N).
-    static_force: Vec<Vector3<f64>>,
+    /// The fluid forces on each sphere, held between exchanges.
+    held: HeldForces,
     /// Cell-centre fluid velocities at the previous exchange (for ∂u/∂t; empty before the
     /// first).
     prev_cell_velocity: Vec<[f64; 3]>,
@@ -52,6 +49,62 @@ pub struct Coupling {
     /// refilled at every exchange).
     #[serde(skip)]
     readings: CellReadings,
+}
+
+/// The fluid forces on each sphere, held between exchanges (CFDEM's implicit drag: the drag
+/// is re-evaluated every DEM step with the sphere's current velocity).
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct HeldForces {
+    /// Drag coefficient β (kg/s) and fluid velocity per sphere.
+    beta: Vec<f64>,
+    u_fluid: Vec<Vector3<f64>>,
+    /// Buoyancy, pressure-gradient, viscous and added-mass (fluid part) force per sphere (N).
+    static_force: Vec<Vector3<f64>>,
+}
+
+impl HeldForces {
+    /// Sets each sphere's external force from the held β, u_f and static force, with the
+    /// sphere's current velocity.
+    pub fn apply(&self, dem: &mut DemState) {
+        let s = &mut dem.spheres;
+        for k in 0..s.pos.len().min(self.beta.len()) {
+            s.ext_force[k] = (self.u_fluid[k] - s.vel[k]) * self.beta[k] + self.static_force[k];
+        }
+    }
+}
+
+/// What one fluid step takes from the spheres: the void fraction, the drag coefficient K and
+/// the β-weighted particle velocity per cell, and the inlet's mean velocity (m/s).
+#[derive(Debug, Clone)]
+pub struct FlowInput {
+    eps: Vec<f64>,
+    ksl: Vec<f64>,
+    us: Vec<[f64; 3]>,
+    u_inlet_m_s: f64,
+}
+
+/// The fluid's half of an exchange, borrowed apart from the held forces so that it can run
+/// on its own thread while the DEM steps on with those forces: nothing the DEM reads before
+/// the next exchange depends on it (see [`Coupling::fluid_step`]).
+pub struct FluidStep<'a> {
+    flow: &'a mut Flow,
+    last_solve: &'a mut Option<SolveStats>,
+    input: FlowInput,
+}
+
+impl FluidStep<'_> {
+    /// Sets the particles' fields and the inlet, and steps the flow.
+    pub fn run(self) {
+        let FlowInput {
+            eps,
+            ksl,
+            us,
+            u_inlet_m_s,
+        } = self.input;
+        self.flow.set_particles(eps, ksl, us);
+        self.flow.set_inlet_mean_velocity(u_inlet_m_s);
+        *self.last_solve = Some(self.flow.step());
+    }
 }
 
 /// The fluid at the cells the spheres read, computed once per cell and exchange: several
@@ -103,9 +156,7 @@ impl Coupling {
             added_mass: case.fluid.added_mass_coefficient,
             viscous_force: case.fluid.viscous_force,
             sampling: case.cfd.fluid_sampling,
-            beta: Vec::new(),
-            u_fluid: Vec::new(),
-            static_force: Vec::new(),
+            held: HeldForces::default(),
             prev_cell_velocity: Vec::new(),
             last_solve: None,
             readings: CellReadings::default(),
@@ -115,6 +166,14 @@ impl Coupling {
     /// One exchange: void fraction and drag to the fluid, one fluid step with inlet mean
     /// velocity `u_inlet`, fluid forces back to the spheres.
     pub fn exchange(&mut self, dem: &mut DemState, u_inlet: f64) {
+        let input = self.forces_from_flow(dem, u_inlet);
+        self.fluid_step(input).0.run();
+    }
+
+    /// The spheres' half of an exchange: their void fraction, and the fluid forces on them
+    /// from the current flow (CFDEM's sequence: before the fluid step), applied to `dem` and
+    /// held; returns what the fluid step takes.
+    pub fn forces_from_flow(&mut self, dem: &mut DemState, u_inlet: f64) -> FlowInput {
         let s = &dem.spheres;
         let n = s.pos.len();
         let grid = &self.flow.grid;
@@ -124,9 +183,9 @@ impl Coupling {
         let vcell = grid.cell_volume();
         let mut ksl = vec![0.0; ncell];
         let mut us_sum = vec![[0.0; 3]; ncell];
-        self.beta.resize(n, 0.0);
-        self.u_fluid.resize(n, Vector3::zeros());
-        self.static_force.resize(n, Vector3::zeros());
+        self.held.beta.resize(n, 0.0);
+        self.held.u_fluid.resize(n, Vector3::zeros());
+        self.held.static_force.resize(n, Vector3::zeros());
         self.read_cells();
         let readings = &self.readings.at;
         for k in 0..n {
@@ -166,11 +225,11 @@ impl Coupling {
                 * eps
                 * ur
                 * eps.powf(-di_felice_chi(re));
-            self.beta[k] = beta;
-            self.u_fluid[k] = uf;
+            self.held.beta[k] = beta;
+            self.held.u_fluid[k] = uf;
             let vol = std::f64::consts::PI * d * d * d / 6.0;
             // −V ∇p (p = ρ × kinematic pressure), buoyancy ρ_f V g, and ρ_f V (C Du/Dt + ν∇²u).
-            self.static_force[k] =
+            self.held.static_force[k] =
                 (accel * inv_seen - grad * inv_seen - dem.params.gravity) * (vol * self.rho_f);
             for &c in cells {
                 let c = c as usize;
@@ -190,11 +249,26 @@ impl Coupling {
                 }
             })
             .collect();
-        self.flow
-            .set_particles(self.void_fraction.eps.clone(), ksl, us);
-        self.flow.set_inlet_mean_velocity(u_inlet);
-        self.last_solve = Some(self.flow.step());
-        self.apply_forces(dem);
+        self.held.apply(dem);
+        FlowInput {
+            eps: self.void_fraction.eps.clone(),
+            ksl,
+            us,
+            u_inlet_m_s: u_inlet,
+        }
+    }
+
+    /// The fluid's half of an exchange (run it with [`FluidStep::run`]), and the forces the
+    /// DEM steps with meanwhile, up to the next exchange.
+    pub fn fluid_step(&mut self, input: FlowInput) -> (FluidStep<'_>, &HeldForces) {
+        (
+            FluidStep {
+                flow: &mut self.flow,
+                last_solve: &mut self.last_solve,
+                input,
+            },
+            &self.held,
+        )
     }
 
     /// The cells the spheres read (their spread cells, or their centre cells) into
@@ -266,13 +340,9 @@ impl Coupling {
         }
     }
 
-    /// Sets each sphere's external force from the held β, u_f and static force, with the
-    /// sphere's current velocity.
+    /// Sets each sphere's external force from the held forces (see [`HeldForces::apply`]).
     pub fn apply_forces(&self, dem: &mut DemState) {
-        let s = &mut dem.spheres;
-        for k in 0..s.pos.len().min(self.beta.len()) {
-            s.ext_force[k] = (self.u_fluid[k] - s.vel[k]) * self.beta[k] + self.static_force[k];
-        }
+        self.held.apply(dem);
     }
 
     /// Dynamic pressure difference between the inlet layer and the outlet (Pa), as the

@@ -78,6 +78,26 @@ impl From<std::io::Error> for SimError {
 }
 
 /// DEM parameters of a case.
+/// How `threads` are spent: the DEM's worker count, and whether the fluid step runs on a
+/// thread of its own beside the DEM (with the fluid on and two threads or more, one goes to the
+/// fluid: the DEM then gets `threads − 1`). `threads = 0` picks the default: 2 with the fluid
+/// on (1 on a one-core machine), 1 without — the fastest on two cores, and a coupled run gives
+/// the same output with 1 thread or 2.
+pub fn split_threads(case: &Case, threads: usize) -> (usize, bool) {
+    let threads = match threads {
+        0 if case.fluid.enabled => {
+            std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+        }
+        0 => 1,
+        t => t,
+    };
+    if case.fluid.enabled && threads >= 2 {
+        (threads - 1, true)
+    } else {
+        (threads, false)
+    }
+}
+
 pub fn dem_params(case: &Case, threads: usize) -> DemParams {
     let p = &case.particles;
     DemParams {
@@ -119,6 +139,67 @@ pub struct Simulation {
     pub dem: DemState,
     /// The fluid, when `fluid.enabled`.
     pub fluid: Option<Coupling>,
+    /// Whether the fluid step may run on its own thread beside the DEM ([`split_threads`]; not
+    /// checkpointed: set from the thread count at every start), and whether it does.
+    #[serde(skip)]
+    fluid_thread: bool,
+    #[serde(skip)]
+    overlap: OverlapChoice,
+}
+
+/// Whether the fluid step runs beside the DEM, chosen by timing both ways: it pays where the
+/// DEM's share of an exchange is large and the cores are real (duo300 on the paper grid:
+/// 1.25× faster here), and costs where the fluid step dominates and the second vCPU slows the
+/// first (the demo case: 1.35× slower). Both ways give the same bits, so the choice changes
+/// only the wall time. Exchanges alternate between the two until each way has
+/// [`OverlapChoice::TRIAL`] timings, the faster one is kept (beside only when at least 5 %
+/// faster), and the trial is repeated every
+/// [`OverlapChoice::RETRIAL`] exchanges as the bed and the machine's load change.
+#[derive(Debug, Clone, Default)]
+struct OverlapChoice {
+    /// Per way (one after the other, beside): wall seconds of the exchanges timed in the
+    /// current trial.
+    trial: [Vec<f64>; 2],
+    /// The way chosen and the exchanges left before the next trial (`None` while trying).
+    chosen: Option<(bool, u32)>,
+}
+
+impl OverlapChoice {
+    const TRIAL: usize = 16;
+    const RETRIAL: u32 = 2000;
+    const MARGIN: f64 = 0.95;
+
+    /// Whether the next exchange's fluid step runs beside the DEM.
+    fn beside(&self) -> bool {
+        match self.chosen {
+            Some((beside, _)) => beside,
+            None => self.trial[1].len() < self.trial[0].len(),
+        }
+    }
+
+    /// Counts a full exchange interval that took `wall_s` one way or the other.
+    fn record(&mut self, beside: bool, wall_s: f64) {
+        match &mut self.chosen {
+            Some((_, left)) => {
+                *left = left.saturating_sub(1);
+                if *left == 0 {
+                    *self = OverlapChoice::default();
+                }
+            }
+            None => {
+                self.trial[usize::from(beside)].push(wall_s);
+                if self.trial.iter().all(|t| t.len() >= Self::TRIAL) {
+                    // Medians, and beside only when clearly faster: single exchanges'
+                    // timings jump with the machine's other work.
+                    let [one, two] = self.trial.clone().map(|mut t| {
+                        t.sort_by(f64::total_cmp);
+                        t[t.len() / 2]
+                    });
+                    self.chosen = Some((two < Self::MARGIN * one, Self::RETRIAL));
+                }
+            }
+        }
+    }
 }
 
 /// What the caller is told at every output.
@@ -144,7 +225,8 @@ impl Simulation {
     /// Builds the DEM of `case` and inserts its elements (seeded, without overlap).
     pub fn new(case: &Case, threads: usize) -> Result<Self, SimError> {
         let p = &case.particles;
-        let mut dem = DemState::new(dem_params(case, threads));
+        let (dem_threads, fluid_thread) = split_threads(case, threads);
+        let mut dem = DemState::new(dem_params(case, dem_threads));
         let tpl = ClumpTemplate::new(p.shape, p.sphere_diameter_m, p.density, p.bent_angle_deg);
         let t = dem.add_template(tpl.clone());
         let region = InsertRegion {
@@ -168,6 +250,8 @@ impl Simulation {
             case: case.clone(),
             dem,
             fluid,
+            fluid_thread,
+            overlap: OverlapChoice::default(),
         })
     }
 
@@ -192,20 +276,57 @@ impl Simulation {
     }
 
     /// Advances `n` DEM steps, exchanging with the fluid every `time.coupling_interval`.
+    ///
+    /// With a fluid thread ([`split_threads`]) the fluid step of an exchange may run on it
+    /// while the DEM steps on to the next exchange (where timing shows that this is faster:
+    /// [`OverlapChoice`]): the DEM reads only the forces the exchange took from the flow
+    /// before that step (CFDEM's sequence), and the next exchange waits for it. The result is
+    /// the same, bit for bit, as stepping one after the other.
     pub fn advance(&mut self, n: u64) {
         let every = self.case.time.coupling_interval.max(1) as u64;
-        for _ in 0..n {
-            if self.fluid.is_some() {
-                let u_in = self.inlet_velocity(self.dem.time_s);
-                if let Some(fluid) = self.fluid.as_mut() {
-                    if self.dem.steps.is_multiple_of(every) {
-                        fluid.exchange(&mut self.dem, u_in);
-                    } else {
-                        fluid.apply_forces(&mut self.dem);
-                    }
+        let mut left = n;
+        while left > 0 {
+            let u_in = self.inlet_velocity(self.dem.time_s);
+            let at_exchange = self.dem.steps.is_multiple_of(every);
+            let Some(fluid) = self.fluid.as_mut().filter(|_| at_exchange) else {
+                if let Some(fluid) = self.fluid.as_ref() {
+                    fluid.apply_forces(&mut self.dem);
                 }
+                self.dem.step();
+                left -= 1;
+                continue;
+            };
+            // From this exchange to the next one, or as far as asked.
+            let chunk = left.min(every);
+            let beside = self.fluid_thread && self.overlap.beside();
+            let start = Instant::now();
+            let input = fluid.forces_from_flow(&mut self.dem, u_in);
+            let (fluid_step, held) = fluid.fluid_step(input);
+            let dem = &mut self.dem;
+            let mut dem_steps = move || {
+                for k in 0..chunk {
+                    if k > 0 {
+                        held.apply(dem);
+                    }
+                    dem.step();
+                }
+            };
+            if beside {
+                std::thread::scope(|scope| {
+                    let fluid = scope.spawn(move || fluid_step.run());
+                    dem_steps();
+                    if let Err(panic) = fluid.join() {
+                        std::panic::resume_unwind(panic);
+                    }
+                });
+            } else {
+                fluid_step.run();
+                dem_steps();
             }
-            self.dem.step();
+            if self.fluid_thread && chunk == every {
+                self.overlap.record(beside, start.elapsed().as_secs_f64());
+            }
+            left -= chunk;
         }
     }
 
@@ -321,7 +442,9 @@ impl Simulation {
             return Ok(None);
         };
         let mut sim = ck.sim;
-        sim.dem.set_threads(threads);
+        let (dem_threads, fluid_thread) = split_threads(&sim.case, threads);
+        sim.dem.set_threads(dem_threads);
+        sim.fluid_thread = fluid_thread;
         let out = RunWriter::resume(dir, &ck.writer, sim.case.output.vtk).map_err(|e| {
             SimError::Checkpoint(format!(
                 "{}: cannot reopen the run tables: {e}",
@@ -400,5 +523,43 @@ impl Simulation {
             steps: done - first,
             wall_s: start.elapsed().as_secs_f64(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::OverlapChoice;
+
+    /// Feeds `n` exchanges that take `one_s` one after the other and `beside_s` beside.
+    fn feed(choice: &mut OverlapChoice, n: usize, one_s: f64, beside_s: f64) {
+        for _ in 0..n {
+            let beside = choice.beside();
+            choice.record(beside, if beside { beside_s } else { one_s });
+        }
+    }
+
+    #[test]
+    fn the_fluid_step_goes_beside_the_dem_only_when_clearly_faster() {
+        let mut c = OverlapChoice::default();
+        // The trial alternates, starting one after the other.
+        assert!(!c.beside());
+        feed(&mut c, 2 * OverlapChoice::TRIAL, 0.040, 0.030);
+        assert!(c.beside(), "25 % faster beside: kept");
+        let mut c = OverlapChoice::default();
+        feed(&mut c, 2 * OverlapChoice::TRIAL, 0.040, 0.039);
+        assert!(
+            !c.beside(),
+            "2.5 % faster beside: within the noise, not taken"
+        );
+        // An outlier does not decide it: medians.
+        let mut c = OverlapChoice::default();
+        c.record(false, 1.0);
+        feed(&mut c, 2 * OverlapChoice::TRIAL - 1, 0.040, 0.045);
+        assert!(!c.beside());
+        // After RETRIAL exchanges the ways are timed again.
+        feed(&mut c, OverlapChoice::RETRIAL as usize, 0.040, 0.030);
+        assert!(c.chosen.is_none());
+        feed(&mut c, 2 * OverlapChoice::TRIAL, 0.040, 0.030);
+        assert!(c.beside());
     }
 }

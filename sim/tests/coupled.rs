@@ -46,6 +46,29 @@ fn the_fluid_feels_the_falling_elements() {
     );
 }
 
+#[test]
+fn the_fluid_step_on_its_own_thread_gives_the_same_bits() {
+    // With 2 threads the fluid step runs beside the DEM (which keeps 1): the DEM reads only
+    // forces taken before the step, so positions, velocities and the pressure must equal the
+    // one-thread run's exactly, also across an advance that ends between two exchanges.
+    let case = parse_case(CASE, "coupled.toml", &[]).unwrap();
+    let runs: Vec<Simulation> = [1, 2]
+        .into_iter()
+        .map(|threads| {
+            let mut sim = Simulation::new(&case, threads).unwrap();
+            sim.advance(7_230);
+            sim.advance(12_770);
+            sim
+        })
+        .collect();
+    let (one, two) = (&runs[0], &runs[1]);
+    assert_eq!(one.dem.spheres.pos, two.dem.spheres.pos);
+    assert_eq!(one.dem.bodies.vel, two.dem.bodies.vel);
+    let (f1, f2) = (one.fluid.as_ref().unwrap(), two.fluid.as_ref().unwrap());
+    assert_eq!(f1.flow.p, f2.flow.p);
+    assert_eq!(f1.flow.w, f2.flow.w);
+}
+
 /// Downward speed of a lone sphere released at rest in still water after `t_s`, with added-mass
 /// coefficient `c_add`.
 fn lone_sphere_speed_after(c_add: f64, t_s: f64) -> f64 {
