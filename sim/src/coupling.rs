@@ -49,6 +49,33 @@ pub struct Coupling {
     /// refilled at every exchange).
     #[serde(skip)]
     readings: CellReadings,
+    /// The DEM step at which `void_fraction` was last spread ahead of its exchange
+    /// ([`SpreadAhead`]), and the grid copy that spreading uses while the flow is stepped on
+    /// the other thread (not serialized: after a restart the exchange spreads again).
+    #[serde(skip)]
+    spread_at_step: Option<u64>,
+    #[serde(skip)]
+    spread_grid: Option<PipeGrid>,
+}
+
+/// The next exchange's void fraction, spread by the DEM's thread once its steps are done and
+/// the fluid step is still running (it depends on the spheres alone): it takes the spreading
+/// off the exchange's serial part.
+pub struct SpreadAhead<'a> {
+    void_fraction: &'a mut VoidFraction,
+    model: &'a BigParticle,
+    grid: &'a PipeGrid,
+    at_step: &'a mut Option<u64>,
+}
+
+impl SpreadAhead<'_> {
+    /// Spreads the spheres of `dem` as they are now, for the exchange at this step.
+    pub fn spread(self, dem: &DemState) {
+        let s = &dem.spheres;
+        self.void_fraction
+            .compute(self.grid, self.model, &s.pos, &s.radius);
+        *self.at_step = Some(dem.steps);
+    }
 }
 
 /// The fluid forces on each sphere, held between exchanges (CFDEM's implicit drag: the drag
@@ -160,6 +187,8 @@ impl Coupling {
             prev_cell_velocity: Vec::new(),
             last_solve: None,
             readings: CellReadings::default(),
+            spread_at_step: None,
+            spread_grid: None,
         }
     }
 
@@ -177,8 +206,10 @@ impl Coupling {
         let s = &dem.spheres;
         let n = s.pos.len();
         let grid = &self.flow.grid;
-        self.void_fraction
-            .compute(grid, &self.model, &s.pos, &s.radius);
+        if self.spread_at_step.take() != Some(dem.steps) {
+            self.void_fraction
+                .compute(grid, &self.model, &s.pos, &s.radius);
+        }
         let ncell = grid.len();
         let vcell = grid.cell_volume();
         let mut ksl = vec![0.0; ncell];
@@ -258,9 +289,16 @@ impl Coupling {
         }
     }
 
-    /// The fluid's half of an exchange (run it with [`FluidStep::run`]), and the forces the
-    /// DEM steps with meanwhile, up to the next exchange.
-    pub fn fluid_step(&mut self, input: FlowInput) -> (FluidStep<'_>, &HeldForces) {
+    /// The fluid's half of an exchange (run it with [`FluidStep::run`]), the forces the DEM
+    /// steps with meanwhile, up to the next exchange, and the spreading of the spheres for
+    /// that exchange, which may be done once they are there.
+    pub fn fluid_step(
+        &mut self,
+        input: FlowInput,
+    ) -> (FluidStep<'_>, &HeldForces, SpreadAhead<'_>) {
+        let grid = self
+            .spread_grid
+            .get_or_insert_with(|| self.flow.grid.clone());
         (
             FluidStep {
                 flow: &mut self.flow,
@@ -268,6 +306,12 @@ impl Coupling {
                 input,
             },
             &self.held,
+            SpreadAhead {
+                void_fraction: &mut self.void_fraction,
+                model: &self.model,
+                grid,
+                at_step: &mut self.spread_at_step,
+            },
         )
     }
 

@@ -301,14 +301,20 @@ impl Simulation {
             let beside = self.fluid_thread && self.overlap.beside();
             let start = Instant::now();
             let input = fluid.forces_from_flow(&mut self.dem, u_in);
-            let (fluid_step, held) = fluid.fluid_step(input);
+            let (fluid_step, held, ahead) = fluid.fluid_step(input);
             let dem = &mut self.dem;
-            let mut dem_steps = move || {
+            // Beside a running fluid step, the DEM's thread also spreads the spheres for the
+            // next exchange when its steps end there.
+            let ahead = (beside && chunk == every).then_some(ahead);
+            let dem_steps = move || {
                 for k in 0..chunk {
                     if k > 0 {
                         held.apply(dem);
                     }
                     dem.step();
+                }
+                if let Some(ahead) = ahead {
+                    ahead.spread(dem);
                 }
             };
             if beside {
