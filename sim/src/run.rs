@@ -77,7 +77,6 @@ impl From<std::io::Error> for SimError {
     }
 }
 
-/// DEM parameters of a case.
 /// How `threads` are spent: the DEM's worker count, and whether the fluid step runs on a
 /// thread of its own beside the DEM (with the fluid on and two threads or more, one goes to the
 /// fluid: the DEM then gets `threads − 1`). `threads = 0` picks the default: 2 with the fluid
@@ -98,6 +97,7 @@ pub fn split_threads(case: &Case, threads: usize) -> (usize, bool) {
     }
 }
 
+/// DEM parameters of a case.
 pub fn dem_params(case: &Case, threads: usize) -> DemParams {
     let p = &case.particles;
     DemParams {
@@ -148,13 +148,13 @@ pub struct Simulation {
 }
 
 /// Whether the fluid step runs beside the DEM, chosen by timing both ways: it pays where the
-/// DEM's share of an exchange is large and the cores are real (duo300 on the paper grid:
-/// 1.25× faster here), and costs where the fluid step dominates and the second vCPU slows the
-/// first (the demo case: 1.35× slower). Both ways give the same bits, so the choice changes
-/// only the wall time. Exchanges alternate between the two until each way has
-/// [`OverlapChoice::TRIAL`] timings, the faster one is kept (beside only when at least 5 %
-/// faster), and the trial is repeated every
-/// [`OverlapChoice::RETRIAL`] exchanges as the bed and the machine's load change.
+/// DEM's share of an exchange is large (duo300 on its paper grid: 1.4–1.6× faster here), and
+/// costs where the fluid step dominates and the second vCPU slows the first (the demo case:
+/// 1.35× slower when forced). Both ways give the same bits, so the choice changes only the
+/// wall time. Exchanges alternate between the two until each way has
+/// [`OverlapChoice::TRIAL`] timings; the faster by the median is kept (beside only when at
+/// least 5 % faster), and the trial is repeated every [`OverlapChoice::RETRIAL`] exchanges as
+/// the bed and the machine's load change.
 #[derive(Debug, Clone, Default)]
 struct OverlapChoice {
     /// Per way (one after the other, beside): wall seconds of the exchanges timed in the
