@@ -51,7 +51,8 @@ pub struct ReproduceArgs {
     /// grid (see `QUICK_SET` in the source); for tests and a first look.
     #[arg(long)]
     pub quick: bool,
-    /// Cases run at the same time (one thread each).
+    /// Cases run at the same time: with 2 or more, one thread each; with 1, each case takes
+    /// `simulate`'s default (the fluid step on a second thread where that is faster).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     /// Override a key of every case (as `simulate --set`), e.g. `--set time.end_s=22`
