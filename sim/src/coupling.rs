@@ -196,7 +196,7 @@ impl Coupling {
     /// velocity `u_inlet`, fluid forces back to the spheres.
     pub fn exchange(&mut self, dem: &mut DemState, u_inlet: f64) {
         let input = self.forces_from_flow(dem, u_inlet);
-        self.fluid_step(input).0.run();
+        self.fluid_step(input, false).0.run();
     }
 
     /// The spheres' half of an exchange: their void fraction, and the fluid forces on them
@@ -290,15 +290,25 @@ impl Coupling {
     }
 
     /// The fluid's half of an exchange (run it with [`FluidStep::run`]), the forces the DEM
-    /// steps with meanwhile, up to the next exchange, and the spreading of the spheres for
-    /// that exchange, which may be done once they are there.
+    /// steps with meanwhile, up to the next exchange, and, with `spread_ahead`, the spreading
+    /// of the spheres for that exchange, to be done once they are there (the grid copy it
+    /// needs is made only then).
     pub fn fluid_step(
         &mut self,
         input: FlowInput,
-    ) -> (FluidStep<'_>, &HeldForces, SpreadAhead<'_>) {
-        let grid = self
-            .spread_grid
-            .get_or_insert_with(|| self.flow.grid.clone());
+        spread_ahead: bool,
+    ) -> (FluidStep<'_>, &HeldForces, Option<SpreadAhead<'_>>) {
+        let ahead = spread_ahead.then(|| {
+            let grid = self
+                .spread_grid
+                .get_or_insert_with(|| self.flow.grid.clone());
+            SpreadAhead {
+                void_fraction: &mut self.void_fraction,
+                model: &self.model,
+                grid,
+                at_step: &mut self.spread_at_step,
+            }
+        });
         (
             FluidStep {
                 flow: &mut self.flow,
@@ -306,12 +316,7 @@ impl Coupling {
                 input,
             },
             &self.held,
-            SpreadAhead {
-                void_fraction: &mut self.void_fraction,
-                model: &self.model,
-                grid,
-                at_step: &mut self.spread_at_step,
-            },
+            ahead,
         )
     }
 

@@ -286,9 +286,10 @@ impl Simulation {
         let every = self.case.time.coupling_interval.max(1) as u64;
         let mut left = n;
         while left > 0 {
-            let u_in = self.inlet_velocity(self.dem.time_s);
-            let at_exchange = self.dem.steps.is_multiple_of(every);
-            let Some(fluid) = self.fluid.as_mut().filter(|_| at_exchange) else {
+            // The inlet velocity only where an exchange takes it (not every DEM step).
+            let exchange = (self.fluid.is_some() && self.dem.steps.is_multiple_of(every))
+                .then(|| self.inlet_velocity(self.dem.time_s));
+            let (Some(fluid), Some(u_in)) = (self.fluid.as_mut(), exchange) else {
                 if let Some(fluid) = self.fluid.as_ref() {
                     fluid.apply_forces(&mut self.dem);
                 }
@@ -301,11 +302,10 @@ impl Simulation {
             let beside = self.fluid_thread && self.overlap.beside();
             let start = Instant::now();
             let input = fluid.forces_from_flow(&mut self.dem, u_in);
-            let (fluid_step, held, ahead) = fluid.fluid_step(input);
-            let dem = &mut self.dem;
             // Beside a running fluid step, the DEM's thread also spreads the spheres for the
             // next exchange when its steps end there.
-            let ahead = (beside && chunk == every).then_some(ahead);
+            let (fluid_step, held, ahead) = fluid.fluid_step(input, beside && chunk == every);
+            let dem = &mut self.dem;
             let dem_steps = move || {
                 for k in 0..chunk {
                     if k > 0 {

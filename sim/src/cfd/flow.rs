@@ -45,7 +45,8 @@ pub struct Flow {
     pub p: Vec<f64>,
     /// Velocity through the inlet faces (m/s), uniform (superficial: no particles below).
     pub w_inlet: f64,
-    /// Void fraction ε per cell (1 without particles); set by [`Flow::set_particles`] only, which keeps the face values in step.
+    /// Void fraction ε per cell (1 without particles); set by [`Flow::set_particles`] only,
+    /// which keeps the face values (`work`) in step with it.
     pub(crate) eps: Vec<f64>,
     /// Drag coefficient K = Σβ / (ρ V_cell) of the particles in each cell (1/s).
     pub(crate) ksl: Vec<f64>,
@@ -59,6 +60,13 @@ pub struct Flow {
     /// Face values and work arrays of the steps (not serialized: refilled when missing).
     #[serde(skip)]
     work: StepWork,
+}
+
+/// The factor 1 − 1/θ of the ghost value across the pipe wall at wall fraction θ: the linear
+/// extrapolation through 0 on the circle.
+#[inline]
+fn wall_ghost_factor(theta: f64) -> f64 {
+    1.0 - 1.0 / theta
 }
 
 /// Work arrays of [`Flow::step`], kept from step to step so that it neither allocates nor
@@ -228,7 +236,7 @@ impl Flow {
         let me = uc[c];
         let neighbour = |d: usize| -> [f64; 3] {
             match (nbc[d], d) {
-                (NONE, 0..=3) => me.map(|v| v * (1.0 - 1.0 / self.wall_theta[c][d])),
+                (NONE, 0..=3) => me.map(|v| v * wall_ghost_factor(self.wall_theta[c][d])),
                 (NONE, 4) => [0, 1, 2].map(|i| 2.0 * inlet[i] - me[i]),
                 (NONE, _) => me,
                 (x, _) => uc[x as usize],
@@ -326,7 +334,7 @@ impl Flow {
         if work.wall_ghost.len() != n {
             work.wall_ghost.clear();
             work.wall_ghost
-                .extend(self.wall_theta.iter().map(|th| th.map(|t| 1.0 - 1.0 / t)));
+                .extend(self.wall_theta.iter().map(|th| th.map(wall_ghost_factor)));
         }
         self.fill_fluxes(&mut work);
         for buf in [&mut work.u, &mut work.v, &mut work.w] {
