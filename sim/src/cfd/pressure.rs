@@ -63,16 +63,12 @@ struct Stencil {
 }
 
 impl Stencil {
-    /// Operator of `dirichlet.len()` cells with a Dirichlet part `dirichlet` ≥ 0 and the +x,
-    /// +y, +z neighbours and coefficients `up(c)` of each cell (NONE where none): diag_c =
-    /// dirichlet_c + Σ of c's face coefficients.
-    fn new(mut dirichlet: Vec<f64>, up: impl Fn(usize) -> [(u32, f64); 3]) -> Self {
-        let n = dirichlet.len();
+    /// The neighbour lists of `n` cells whose +x, +y, +z neighbours are `up(c)` (NONE where
+    /// none), with every coefficient 0: [`Stencil::refill`] gives the values.
+    fn topology(n: usize, up: impl Fn(usize) -> [u32; 3]) -> Self {
         let mut nb: Vec<[u32; 6]> = (0..n as u32).map(|c| [c; 6]).collect();
-        let mut coef = vec![[0.0; 6]; n];
-        let diag = &mut dirichlet;
         for c in 0..n {
-            for (axis, (u, a)) in up(c).into_iter().enumerate() {
+            for (axis, u) in up(c).into_iter().enumerate() {
                 if u == NONE {
                     continue;
                 }
@@ -81,28 +77,20 @@ impl Stencil {
                     u as usize > c && (axis != 0 || u as usize == c + 1),
                     "cells must be numbered lexicographically"
                 );
-                let u = u as usize;
-                nb[c][UP.start + axis] = u as u32;
-                coef[c][UP.start + axis] = a;
-                nb[u][DOWN.start + axis] = c as u32;
-                coef[u][DOWN.start + axis] = a;
-                diag[c] += a;
-                diag[u] += a;
+                nb[c][UP.start + axis] = u;
+                nb[u as usize][DOWN.start + axis] = c as u32;
             }
         }
-        let inv_diag = dirichlet.iter().map(|d| 1.0 / d).collect();
         Stencil {
             nb,
-            coef,
-            diag: dirichlet,
-            inv_diag,
+            coef: vec![[0.0; 6]; n],
+            diag: vec![0.0; n],
+            inv_diag: vec![0.0; n],
         }
     }
 
-    /// Refills the coefficients of this operator's topology with the values [`Stencil::new`]
-    /// gives for `dirichlet` and the + face coefficients `up(c)` (used only where the face
-    /// exists), in the same order of operations: the same bits, without rebuilding the
-    /// neighbour lists.
+    /// Sets the coefficients on this topology: the + face coefficients `up(c)` (used only
+    /// where the face exists) and diag_c = `dirichlet`_c + Σ of c's face coefficients.
     fn refill(&mut self, dirichlet: &[f64], up: impl Fn(usize) -> [f64; 3]) {
         self.diag.copy_from_slice(dirichlet);
         for c in 0..self.diag.len() {
@@ -207,41 +195,29 @@ impl Stencil {
             + (a[4] * x[nb[4] as usize] + a[5] * x[nb[5] as usize])
     }
 
-    /// Galerkin operator R A Rᵀ of `n_coarse` aggregates and its Dirichlet part: a face
-    /// between two aggregates adds its coefficient to their coupling (and, through
-    /// [`Stencil::new`], to both diagonals); a face inside one cancels; the Dirichlet parts of
-    /// the cells add up.
-    fn galerkin(
-        &self,
-        aggregate: &[u32],
-        n_coarse: usize,
-        dirichlet: &[f64],
-    ) -> (Stencil, Vec<f64>) {
+    /// Topology of the Galerkin operator R A Rᵀ over `n_coarse` aggregates: two aggregates
+    /// are neighbours where a face of this operator joins them ([`Stencil::refill_galerkin`]
+    /// gives the coefficients).
+    fn galerkin_topology(&self, aggregate: &[u32], n_coarse: usize) -> Stencil {
         let mut up = vec![[NONE; 3]; n_coarse];
-        let mut coef = vec![[0.0; 3]; n_coarse];
-        let mut coarse_dirichlet = vec![0.0; n_coarse];
         for c in 0..self.len() {
-            let ac = aggregate[c] as usize;
-            coarse_dirichlet[ac] += dirichlet[c];
-            for axis in 0..3 {
-                let nb = self.nb[c][UP.start + axis] as usize;
-                let an = aggregate[nb];
-                if an as usize != ac {
+            let ac = aggregate[c];
+            for (axis, &nb) in self.nb[c][UP].iter().enumerate() {
+                let an = aggregate[nb as usize];
+                if an != ac {
                     // i + 1 lies in aggregate i/2 or i/2 + 1: the + neighbour along `axis`.
-                    up[ac][axis] = an;
-                    coef[ac][axis] += self.coef[c][UP.start + axis];
+                    up[ac as usize][axis] = an;
                 }
             }
         }
-        let op = Stencil::new(coarse_dirichlet.clone(), |c| {
-            [0, 1, 2].map(|axis| (up[c][axis], coef[c][axis]))
-        });
-        (op, coarse_dirichlet)
+        Stencil::topology(n_coarse, |c| up[c])
     }
 
-    /// Refills `coarse`, this operator's Galerkin operator over `aggregate` (made by
-    /// [`Stencil::galerkin`]), for this operator's current coefficients and Dirichlet part
-    /// `dirichlet`, as `galerkin` would; returns the coarse Dirichlet part.
+    /// Fills `coarse` (from [`Stencil::galerkin_topology`]) with the Galerkin operator
+    /// R A Rᵀ of this operator's coefficients and Dirichlet part `dirichlet` over
+    /// `aggregate`: a face between two aggregates adds its coefficient to their coupling (and
+    /// so to both diagonals); a face inside one cancels; the Dirichlet parts of the cells add
+    /// up. Returns the coarse Dirichlet part.
     fn refill_galerkin(
         &self,
         aggregate: &[u32],
@@ -363,19 +339,18 @@ impl SolveWork {
 }
 
 impl Multigrid {
-    /// Hierarchy below `fine`, whose cells sit at `cells` in a box of `dims`, with Dirichlet
-    /// part `dirichlet`.
-    fn new(fine: &Stencil, cells: &[[u32; 3]], dims: [usize; 3], dirichlet: &[f64]) -> Self {
+    /// The levels' topology below `fine`, whose cells sit at `cells` in a box of `dims`; the
+    /// coefficients and the coarsest factor come with [`Multigrid::refill`].
+    fn new(fine: &Stencil, cells: &[[u32; 3]], dims: [usize; 3]) -> Self {
         let mut levels: Vec<CoarseLevel> = Vec::new();
-        // Cell coordinates, box and Dirichlet part of the coarsest level so far (of the fine
-        // level while `levels` is empty).
+        // Cell coordinates and box of the coarsest level so far (of the fine level while
+        // `levels` is empty).
         let mut coarse_cells = Vec::new();
         let mut dims = dims;
-        let mut coarse_dirichlet = Vec::new();
         loop {
-            let (op, cells, dirichlet) = match levels.last() {
-                None => (fine, cells, dirichlet),
-                Some(l) => (&l.op, &coarse_cells[..], &coarse_dirichlet[..]),
+            let (op, cells) = match levels.last() {
+                None => (fine, cells),
+                Some(l) => (&l.op, &coarse_cells[..]),
             };
             if op.len() <= MAX_DIRECT {
                 break;
@@ -384,21 +359,19 @@ impl Multigrid {
             if next_cells.len() == cells.len() {
                 break; // one cell per aggregate: coarsening has stalled
             }
-            let (next_op, next_dirichlet) = op.galerkin(&aggregate, next_cells.len(), dirichlet);
-            levels.push(CoarseLevel {
-                aggregate,
-                op: next_op,
-            });
+            let op = op.galerkin_topology(&aggregate, next_cells.len());
+            levels.push(CoarseLevel { aggregate, op });
             coarse_cells = next_cells;
             dims = next_dims;
-            coarse_dirichlet = next_dirichlet;
         }
-        let coarsest = BandCholesky::new(levels.last().map_or(fine, |l| &l.op));
-        Multigrid { levels, coarsest }
+        Multigrid {
+            levels,
+            coarsest: BandCholesky::default(),
+        }
     }
 
-    /// Refills the hierarchy below `fine` (whose Dirichlet part is `dirichlet`) for its
-    /// current coefficients: what [`Multigrid::new`] gives, keeping the aggregates.
+    /// Fills the levels below `fine` (whose Dirichlet part is `dirichlet`) with the Galerkin
+    /// operators of its current coefficients, and factors the coarsest.
     fn refill(&mut self, fine: &Stencil, dirichlet: &[f64]) {
         let mut above = fine;
         let mut above_dirichlet = dirichlet.to_vec();
@@ -477,7 +450,7 @@ impl Multigrid {
 /// Cholesky factor L Lᵀ of a [`Stencil`] as a band matrix: in lexicographic order a cell's
 /// couplings lie within `width` (about one layer of the level) of the diagonal, and so does
 /// L (Golub and Van Loan, Matrix Computations, §4.3).
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 struct BandCholesky {
     width: usize,
     /// Row i of L, L[i][i − width] … L[i][i], at `i * (width + 1)` onwards (entries left of
@@ -555,43 +528,26 @@ impl PressureOperator {
     /// Operator with face coefficients from `d_face(c, axis)` for the face between cell `c`
     /// and its + neighbour along `axis` (0 = x, 1 = y, 2 = z; the outlet face for top cells).
     pub fn new(grid: &PipeGrid, d_face: impl Fn(usize, usize) -> f64) -> Self {
-        let n = grid.len();
-        let inv_dx2 = 1.0 / (grid.dx_m * grid.dx_m);
-        // Outlet: p fixed on the top face, half a cell above the centre.
-        let outlet: Vec<f64> = (0..n)
-            .map(|c| {
-                if grid.cells[c][2] as usize == grid.nz - 1 {
-                    2.0 * d_face(c, 2) * inv_dx2
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let fine = Stencil::new(outlet.clone(), |c| {
+        let fine = Stencil::topology(grid.len(), |c| {
             let [i, j, k] = grid.cells[c].map(i64::from);
-            let nbs = [(i + 1, j, k), (i, j + 1, k), (i, j, k + 1)];
-            let mut faces = [(NONE, 0.0); 3];
-            for (axis, (a, b, cc)) in nbs.into_iter().enumerate() {
-                if let Some(nb) = grid.fluid_index(a, b, cc) {
-                    faces[axis] = (nb as u32, d_face(c, axis) * inv_dx2);
-                }
-            }
-            faces
+            [(i + 1, j, k), (i, j + 1, k), (i, j, k + 1)]
+                .map(|(a, b, cc)| grid.fluid_index(a, b, cc).map_or(NONE, |nb| nb as u32))
         });
         let dims = [grid.n_across, grid.n_across, grid.nz];
-        let multigrid = Multigrid::new(&fine, &grid.cells, dims, &outlet);
-        PressureOperator {
+        let multigrid = Multigrid::new(&fine, &grid.cells, dims);
+        let mut op = PressureOperator {
+            outlet: vec![0.0; fine.len()],
             fine,
-            outlet,
             multigrid,
             scratch: Scratch::default(),
-        }
+        };
+        op.set_coefficients(grid, d_face);
+        op
     }
 
-    /// Sets new face coefficients `d_face(c, axis)` on the same grid: the operator
-    /// [`PressureOperator::new`] builds, bit for bit, without rebuilding its neighbour lists
-    /// and aggregates (the particles change the coefficients every fluid step, never the
-    /// grid).
+    /// Sets the face coefficients `d_face(c, axis)` (also called for faces the grid lacks,
+    /// whose value is dropped) and the outlet's, with the multigrid levels below: the
+    /// particles change them every fluid step, never the neighbour lists and aggregates.
     pub fn set_coefficients(&mut self, grid: &PipeGrid, d_face: impl Fn(usize, usize) -> f64) {
         let inv_dx2 = 1.0 / (grid.dx_m * grid.dx_m);
         for (c, o) in self.outlet.iter_mut().enumerate() {
@@ -599,7 +555,6 @@ impl PressureOperator {
                 *o = 2.0 * d_face(c, 2) * inv_dx2;
             }
         }
-        // Missing faces' values are computed and dropped: their coefficient stays 0.
         self.fine.refill(&self.outlet, |c| {
             [0, 1, 2].map(|axis| d_face(c, axis) * inv_dx2)
         });
