@@ -115,6 +115,26 @@ pub struct BeadModel {
 }
 
 impl BeadModel {
+    /// The model before anything is measured on the beads: the background profile and the
+    /// noise, no vote scale, the nominal radius, no template.
+    fn untrained(
+        frames: &[&Array2<f32>],
+        polarity: Polarity,
+        horizontal: bool,
+        noise: f32,
+        params: &DetectParams,
+    ) -> Self {
+        BeadModel {
+            polarity,
+            horizontal,
+            profile: background_profile(frames, polarity, horizontal),
+            noise,
+            vote_ref: 0.0,
+            rim_radius: params.radius(),
+            template: None,
+        }
+    }
+
     /// Estimates the model from a few frames of the movie (the more the bed moves in them the
     /// better; 8 is plenty). `polarity: None` decides bright or dark from the frames.
     pub fn estimate(
@@ -133,15 +153,7 @@ impl BeadModel {
             Some(p) => p,
             None => choose_polarity(frames, horizontal, noise, params),
         };
-        let mut model = BeadModel {
-            polarity,
-            horizontal,
-            profile: background_profile(frames, polarity, horizontal),
-            noise,
-            vote_ref: 0.0,
-            rim_radius: params.radius(),
-            template: None,
-        };
+        let mut model = BeadModel::untrained(frames, polarity, horizontal, noise, params);
         model.vote_ref = model.measure_vote_ref(frames, params);
         model.rim_radius = model.measure_rim_radius(frames, params);
         model.template = model.measure_template(frames, params);
@@ -299,15 +311,7 @@ fn choose_polarity(
         ..params.clone()
     };
     let score = |polarity: Polarity, ws: &mut Workspace| {
-        let model = BeadModel {
-            polarity,
-            horizontal,
-            profile: background_profile(frames, polarity, horizontal),
-            noise,
-            vote_ref: 0.0,
-            rim_radius: params.radius(),
-            template: None,
-        };
+        let model = BeadModel::untrained(frames, polarity, horizontal, noise, params);
         let floor = model.vote_floor(params);
         let mut total = 0.0f64;
         for f in frames.iter().take(3) {
