@@ -89,6 +89,12 @@ pub struct TrackArgs {
     /// every detection [default: 0, all rows].
     #[arg(long, value_name = "F", default_value_t = 0.0)]
     pub min_visible: f64,
+    /// Leave out the tracks seen (rows kept by --min-visible) on fewer than N frames, as
+    /// trackpy's `filter_stubs`: a bead in contact with the wall stays in view, one glimpsed
+    /// through a gap of the wall layer does not. `demo` uses 40 (0.2 s at 200 fps) with
+    /// --min-visible 0.95 [default: 0, every track].
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub min_seen_frames: usize,
     /// Write a preview of this frame (detections and track tails) to --preview-out.
     #[arg(long, value_name = "FRAME", requires = "preview_out")]
     pub preview: Option<usize>,
@@ -239,7 +245,8 @@ pub fn run(args: &TrackArgs) -> CliResult {
             args.min_visible
         )));
     }
-    cfg.min_visible = args.min_visible;
+    cfg.select.min_visible = args.min_visible;
+    cfg.select.min_seen_frames = args.min_seen_frames;
     if let Some(m) = args.memory {
         cfg.link.memory = m;
     }

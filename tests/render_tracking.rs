@@ -181,12 +181,14 @@ fn rendered_run_dark_is_tracked() {
 /// bead at least half visible, the wall layer and the ones seen between them — fall
 /// differently from the wall layer alone, by up to 15 dB a frame, which no tracker can
 /// change). Movies: dark (backlit), bright, and bright with the beads shadowing each other
-/// from the lamps (`--shadows`, the paper's LED lamps beside the camera); each tracked whole
-/// and with `--min-visible 0.95` (the beads nothing hides, as grains in contact with the
-/// wall are).
+/// from the lamps (`--shadows`, the paper's LED lamps beside the camera); each tracked whole,
+/// with `--min-visible 0.95` (the beads nothing hides, as grains in contact with the wall
+/// are), and with `--min-seen-frames 40` too (of those, the tracks seen so for 0.2 s: a bead
+/// seen through a gap of the wall layer is glimpsed; what `demo` tracks).
 ///
 /// Target 1 dB, asserted. On this loose moving bed (φ ≈ 0.3, direct θ ≈ −38 dB) every
-/// tracked bead gives +0.56 to +0.84 dB, the fully seen ones +0.57 to +0.63 dB. The gap is
+/// tracked bead gives +0.56 to +0.84 dB, the fully seen ones +0.57 to +0.63 dB, those seen
+/// whole on ≥ 40 frames +0.00 to +0.17 dB. The gap is
 /// the camera's, not the tracker's (`scripts/theta-selection.py`, README "θ from images"):
 /// part of the beads the camera sees do not touch the wall — seen through the gaps of the
 /// loose wall layer, they move more. It depends on the realization of the bed: the previous
@@ -241,10 +243,23 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
             &theta_analysis(&seen, from_s).0,
             &format!("{movie}, --min-visible 0.95"),
         );
+        let seen_long = track_movie(
+            dir.path(),
+            "seen_long.csv",
+            &["--min-visible", "0.95", "--min-seen-frames", "40"],
+        );
+        let seen_long = difference(
+            &theta_analysis(&seen_long, from_s).0,
+            &format!("{movie}, --min-visible 0.95 --min-seen-frames 40"),
+        );
         assert!(all.abs() <= 1.0, "{movie}: tracked − direct = {all} dB");
         assert!(
             fully_seen.abs() <= 1.0,
             "{movie}, fully seen beads: tracked − direct = {fully_seen} dB"
+        );
+        assert!(
+            seen_long.abs() <= 1.0,
+            "{movie}, beads seen whole on ≥ 40 frames: tracked − direct = {seen_long} dB"
         );
         assert!(
             (tracked_h - run_h).abs() <= 4.8e-3,

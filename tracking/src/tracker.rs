@@ -5,7 +5,7 @@ use crate::camera::{Camera, Polarity};
 use crate::detect::{BeadModel, DetectParams, Detection, Workspace};
 use crate::frames::{Frame, FrameDecoder, FrameError, FrameRange};
 use crate::link::{LinkParams, Linker, Spot, Track};
-use crate::tracks::{rows, TrackRow};
+use crate::tracks::{rows, RowSelection, TrackRow};
 use crate::velocity::VelocityParams;
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -27,9 +27,8 @@ pub struct TrackerConfig {
     pub calibration_frames: usize,
     /// Frame whose image and detections are kept for a preview.
     pub preview_frame: Option<usize>,
-    /// Rows of beads seen on less than this share of their disc are left out of the output
-    /// (0–1; default 0: every detection). Tracks are linked and velocities taken with them.
-    pub min_visible: f64,
+    /// Which rows go into the output (default: every detection).
+    pub select: RowSelection,
 }
 
 impl TrackerConfig {
@@ -45,7 +44,7 @@ impl TrackerConfig {
             range: FrameRange::all(),
             calibration_frames: 8,
             preview_frame: None,
-            min_visible: 0.0,
+            select: RowSelection::default(),
         }
     }
 }
@@ -212,7 +211,7 @@ fn run_frames<B: Borrow<Array2<f32>> + Send + Sync>(
     }
     let model = model?;
     let tracks = linker.finish();
-    let rows = rows(&tracks, &cfg.camera, &cfg.velocity, cfg.min_visible);
+    let rows = rows(&tracks, &cfg.camera, &cfg.velocity, cfg.select);
     Some(Ok(TrackerOutput {
         rows,
         tracks,

@@ -39,24 +39,43 @@ fn round(v: f64, decimals: i32) -> f64 {
     (v * s).round() / s
 }
 
+/// Which rows of the tracks go into `tracks.csv`. `Default`: every row.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RowSelection {
+    /// Rows of beads seen on less than this share of their disc are left out (0–1; default
+    /// 0: all). Tracks are still linked, and velocities taken, with every detection.
+    pub min_visible: f64,
+    /// Tracks with fewer rows than this left after `min_visible` are left out whole (frames;
+    /// default 0: all) — trackpy's `filter_stubs` on the beads seen: a bead in contact with
+    /// the wall stays in view, one seen through a gap of the wall layer only briefly.
+    pub min_seen_frames: usize,
+}
+
 /// Rows for `tracks` (ids in the given order), velocities by the Gaussian-derivative kernel
-/// over each whole track, sorted by frame, particle; points seen on less than `min_visible`
-/// of their disc are left out (0: all).
+/// over each whole track, sorted by frame, particle; only the rows `select` keeps.
 pub fn rows(
     tracks: &[Track],
     camera: &Camera,
     vel: &VelocityParams,
-    min_visible: f64,
+    select: RowSelection,
 ) -> Vec<TrackRow> {
     let mut out = Vec::with_capacity(tracks.iter().map(|t| t.points.len()).sum());
     for (id, t) in tracks.iter().enumerate() {
+        let seen = t
+            .points
+            .iter()
+            .filter(|p| p.visible >= select.min_visible)
+            .count();
+        if seen < select.min_seen_frames {
+            continue;
+        }
         let frames: Vec<usize> = t.points.iter().map(|p| p.frame).collect();
         let xs: Vec<f64> = t.points.iter().map(|p| p.x).collect();
         let ys: Vec<f64> = t.points.iter().map(|p| p.y).collect();
         let vx = derivative(&frames, &xs, vel);
         let vy = derivative(&frames, &ys, vel);
         for (k, p) in t.points.iter().enumerate() {
-            if p.visible < min_visible {
+            if p.visible < select.min_visible {
                 continue;
             }
             let (a, tr) = camera.image_to_tube(p.x, p.y);
@@ -209,7 +228,7 @@ mod tests {
             std::slice::from_ref(&track),
             &cam,
             &VelocityParams::default(),
-            0.0,
+            RowSelection::default(),
         );
         // 2 px/frame along +x (inlet left) = 2 / px_per_mm mm × 200 Hz.
         let u = 2.0 / cam.px_per_mm * 1e-3 * cam.fps;
@@ -226,11 +245,23 @@ mod tests {
         assert_eq!(read_csv(&p).unwrap(), rows);
         // With min_visible the half-hidden point is left out and the others keep the
         // velocity of the whole track.
-        let seen = super::rows(&[track], &cam, &VelocityParams::default(), 0.9);
+        let mut select = RowSelection {
+            min_visible: 0.9,
+            min_seen_frames: 4,
+        };
+        let seen = super::rows(
+            std::slice::from_ref(&track),
+            &cam,
+            &VelocityParams::default(),
+            select,
+        );
         assert_eq!(seen.len(), 4);
         assert!(seen
             .iter()
             .all(|r| r.frame != 2 && (r.u_m_s - u).abs() < 1e-6));
+        // A track seen on fewer frames than min_seen_frames is left out whole.
+        select.min_seen_frames = 5;
+        assert!(super::rows(&[track], &cam, &VelocityParams::default(), select).is_empty());
     }
 
     #[test]
