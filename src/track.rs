@@ -86,13 +86,13 @@ pub struct TrackArgs {
     /// Leave out the rows of beads seen on less than this share of their disc (0–1; the
     /// detector's template match): 0.95 keeps the beads nothing hides, as the grains in
     /// contact with the tube wall are. Tracks are still linked, and velocities taken, with
-    /// every detection [default: 0, all rows].
+    /// every detection (0: all rows).
     #[arg(long, value_name = "F", default_value_t = 0.0)]
     pub min_visible: f64,
     /// Leave out the tracks seen (rows kept by --min-visible) on fewer than N frames, as
     /// trackpy's `filter_stubs`: a bead in contact with the wall stays in view, one glimpsed
     /// through a gap of the wall layer does not. `demo` uses 40 (0.2 s at 200 fps) with
-    /// --min-visible 0.95 [default: 0, every track].
+    /// --min-visible 0.95 (0: every track).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub min_seen_frames: usize,
     /// Write a preview of this frame (detections and track tails) to --preview-out.
