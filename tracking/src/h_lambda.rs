@@ -65,6 +65,8 @@ pub fn draw_h_lambda(ours: &[CasePoint], paper: &[CasePoint], out: &Path) -> Res
     let Some((x_lo, x_hi)) = finite_range(all().map(|p| p.u_over_uif)) else {
         return Err("no case with a finite U/U_if to draw".into());
     };
+    // Room on the right for the labels of the rightmost cases (≈ 100 px of a 520 px panel).
+    let x_hi = x_hi + 0.2 * (x_hi - x_lo);
     draw_png_atomic(out, (1200, 900), |root| {
         let e = |x: DrawingAreaErrorKind<_>| format!("{}: {x}", out.display());
         let mut drawn = Drawn::default();
