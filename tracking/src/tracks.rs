@@ -4,7 +4,7 @@
 //! v the transverse one. trackpy-compatible: `pd.read_csv` then `tp.link`, `tp.emsd` … work.
 
 use crate::camera::Camera;
-use crate::link::Track;
+use crate::link::{Track, TrackPoint};
 use crate::velocity::{derivative, VelocityParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -51,6 +51,13 @@ pub struct RowSelection {
     pub min_seen_frames: usize,
 }
 
+impl RowSelection {
+    /// Whether the row of `p` is kept by `min_visible`.
+    fn shows(&self, p: &TrackPoint) -> bool {
+        p.visible >= self.min_visible
+    }
+}
+
 /// Rows for `tracks` (ids in the given order), velocities by the Gaussian-derivative kernel
 /// over each whole track, sorted by frame, particle; only the rows `select` keeps.
 pub fn rows(
@@ -61,12 +68,7 @@ pub fn rows(
 ) -> Vec<TrackRow> {
     let mut out = Vec::with_capacity(tracks.iter().map(|t| t.points.len()).sum());
     for (id, t) in tracks.iter().enumerate() {
-        let seen = t
-            .points
-            .iter()
-            .filter(|p| p.visible >= select.min_visible)
-            .count();
-        if seen < select.min_seen_frames {
+        if t.points.iter().filter(|p| select.shows(p)).count() < select.min_seen_frames {
             continue;
         }
         let frames: Vec<usize> = t.points.iter().map(|p| p.frame).collect();
@@ -75,7 +77,7 @@ pub fn rows(
         let vx = derivative(&frames, &xs, vel);
         let vy = derivative(&frames, &ys, vel);
         for (k, p) in t.points.iter().enumerate() {
-            if p.visible < select.min_visible {
+            if !select.shows(p) {
                 continue;
             }
             let (a, tr) = camera.image_to_tube(p.x, p.y);
@@ -208,7 +210,6 @@ pub fn read_csv(path: &Path) -> Result<Vec<TrackRow>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::TrackPoint;
 
     #[test]
     fn rows_round_trip_through_csv_with_the_contract_header() {
