@@ -82,11 +82,12 @@ pub fn run(a: &DemoArgs) -> CliResult {
                 // wall": the camera also sees beads further in, through the wall layer's gaps.
                 "--min-visible",
                 "0.95",
-                // …and stay in view: tracks seen whole on ≥ 40 frames (0.2 s at the
+                // …and stay in view: tracks seen whole on ≥ 80 frames (0.4 s at the
                 // high-speed camera's 200 fps; trackpy's filter_stubs). A bead glimpsed
-                // through a gap moves more than the wall layer.
+                // through a gap moves more than the wall layer (80 against 40: README
+                // "θ from images", ten realizations of this bed).
                 "--min-seen-frames",
-                "40",
+                "80",
             ]),
         ),
         (
@@ -196,7 +197,7 @@ pub fn run(a: &DemoArgs) -> CliResult {
             "movie/",
             "rendered high-speed movie: movie.avi, camera.toml, truth.csv",
         ),
-        ("tracks.csv", "tracked beads (seen ≥ 95 % on ≥ 40 frames)"),
+        ("tracks.csv", "tracked beads (seen ≥ 95 % on ≥ 80 frames)"),
         ("analysis_tracked/theta.png", "10 log θ from the tracks"),
         (
             "analysis_direct/theta.png",

@@ -91,7 +91,7 @@ pub struct TrackArgs {
     pub min_visible: f64,
     /// Leave out the tracks seen (rows kept by --min-visible) on fewer than N frames, as
     /// trackpy's `filter_stubs`: a bead in contact with the wall stays in view, one glimpsed
-    /// through a gap of the wall layer does not. `demo` uses 40 (0.2 s at 200 fps) with
+    /// through a gap of the wall layer does not. `demo` uses 80 (0.4 s at 200 fps) with
     /// --min-visible 0.95 (0: every track).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub min_seen_frames: usize,
