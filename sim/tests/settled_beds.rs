@@ -11,10 +11,12 @@ use fluidbed_sim::paper::table1_row;
 use fluidbed_sim::run::Simulation;
 use std::path::Path;
 
-/// Settles a case dry; returns (H, φ0).
-fn settle(name: &str) -> (f64, f64) {
+/// Settles a case dry, with the further `--set` overrides `extra`; returns (H, φ0).
+fn settle(name: &str, extra: &[&str]) -> (f64, f64) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../data/cases/{name}.toml"));
-    let case = load_case(&path, &["fluid.enabled=false".into()]).unwrap();
+    let mut sets = vec!["fluid.enabled=false".to_string()];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let case = load_case(&path, &sets).unwrap();
     let mut sim = Simulation::new(&case, 1).unwrap();
     // Free fall over 0.55 m takes 0.33 s; settle until the kinetic energy per element is
     // below 1e-9 J (checked every 10 ms) or 1 s.
@@ -30,7 +32,12 @@ fn settle(name: &str) -> (f64, f64) {
 }
 
 fn compare(name: &str, shape: &str, n: usize) -> (f64, f64, f64, f64) {
-    let (h, phi) = settle(name);
+    compare_with(name, shape, n, &[])
+}
+
+/// [`compare`] with the further `--set` overrides `extra`.
+fn compare_with(name: &str, shape: &str, n: usize, extra: &[&str]) -> (f64, f64, f64, f64) {
+    let (h, phi) = settle(name, extra);
     let row = table1_row(shape, n).unwrap();
     let (eh, ep) = (h / row.h_if_m - 1.0, phi / row.phi0 - 1.0);
     println!(
@@ -100,4 +107,27 @@ fn all_four_settled_beds_within_5_percent_of_table1() {
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// The trio beds with compact trios — three mutually touching spheres (`trio_bent`, bond
+/// angle 60°) instead of the contract's three in a line — against Table 1. Measured
+/// (2026-12-15, dry): trio100 H 0.0812 m (+4.2 %), φ0 0.422 (−4.1 %); trio200 H
+/// 0.1624 m (+3.4 %), φ0 0.422 (−4.0 %); straight trios give +12 to +15 % and −12 to −13 %,
+/// 120° and 90° φ0 0.406. Table 1 is measured on the experiment's glued trios, whose bond
+/// angle the paper does not give; this shows which shape its φ0 = 0.44 points to.
+#[test]
+#[ignore = "a finding, not the contract's trios (≈ 30 s)"]
+fn compact_trios_settle_within_5_percent_of_table1() {
+    let compact = ["particles.shape=trio_bent", "particles.bent_angle_deg=60"];
+    let trio100 = std::thread::spawn(move || compare_with("trio100_u0.137", "trio", 100, &compact));
+    let (_, _, eh200, ep200) = compare_with("trio200_u0.137", "trio", 200, &compact);
+    let (_, _, eh100, ep100) = trio100.join().unwrap();
+    for (what, e) in [
+        ("trio100 H", eh100),
+        ("trio100 φ0", ep100),
+        ("trio200 H", eh200),
+        ("trio200 φ0", ep200),
+    ] {
+        assert!(e.abs() <= 0.05, "{what} off by {:+.1} %", 100.0 * e);
+    }
 }
