@@ -303,7 +303,8 @@ fn run_case(
 /// The metrics of a finished run of `case`.
 pub fn analyse(run: &Path, case: &Case) -> Result<CaseMetrics, CliError> {
     let p = &case.particles;
-    let shape = p.shape.name().to_string();
+    // Compared with the paper's rows of the same element (a bent trio with its trios).
+    let shape = p.shape.paper_element().to_string();
     let rho_ratio = p.density / case.fluid.density;
     // Table 1 is for the aluminium elements: other densities have their own U_if.
     let table1 = paper::table1_row(&shape, p.count).filter(|_| (rho_ratio - 2.76).abs() < 0.01);
@@ -503,9 +504,21 @@ fn collect(dir: &Path) -> CliResult {
     print!("{}", table_text(&rows));
     let (ours, paper_pts) = h_lambda_points(&metrics);
     let figure = dir.join(H_LAMBDA_FILE);
-    draw_h_lambda(&ours, &paper_pts, &figure).map_err(CliError::Failed)?;
-    let page = write_report(dir, &rows, &metrics)?;
-    println!("{} and {}", figure.display(), page.display());
+    // Fig. 9 needs U/U_if, which only the paper's own beds have (Table 1's U_if).
+    let drawn = !ours.is_empty();
+    if drawn {
+        draw_h_lambda(&ours, &paper_pts, &figure).map_err(CliError::Failed)?;
+    } else {
+        println!(
+            "Fig. 9 not drawn: no case has a U/U_if (Table 1 gives U_if for the paper's beds only)"
+        );
+    }
+    let page = write_report(dir, &rows, &metrics, drawn)?;
+    if drawn {
+        println!("{} and {}", figure.display(), page.display());
+    } else {
+        println!("{}", page.display());
+    }
     for m in &metrics {
         if m.simulated_s > 0.0 {
             println!(
@@ -569,6 +582,7 @@ fn write_report(
     dir: &Path,
     rows: &[TableRow],
     metrics: &[CaseMetrics],
+    with_figure: bool,
 ) -> Result<PathBuf, CliError> {
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let mut r = Report::new("fluidbed reproduce", &command, env!("CARGO_PKG_VERSION"));
@@ -594,11 +608,13 @@ fn write_report(
             r.section(title).table(t);
         }
     }
-    r.section("Bed height and plug length against U/U_if (the paper's Fig. 9)")
-        .paragraph(
-            "Filled: this run's cases; open: the paper's Table 3 Num values of the same beds.",
-        )
-        .figure(H_LAMBDA_FILE, "H, H/h_if, λ and λ/D against U/U_if");
+    if with_figure {
+        r.section("Bed height and plug length against U/U_if (the paper's Fig. 9)")
+            .paragraph(
+                "Filled: this run's cases; open: the paper's Table 3 Num values of the same beds.",
+            )
+            .figure(H_LAMBDA_FILE, "H, H/h_if, λ and λ/D against U/U_if");
+    }
     let mut t = Table::new(
         "cost",
         &["case", "simulated s", "wall s", "wall s per simulated s"],

@@ -27,6 +27,15 @@ impl Shape {
         }
     }
 
+    /// The paper's element this shape is a variant of (its Tables' `sphere`, `duo`, `trio`):
+    /// a bent trio is the paper's trio with another bond angle, which the paper does not give.
+    pub fn paper_element(self) -> &'static str {
+        match self {
+            Shape::TrioBent => Shape::Trio.name(),
+            other => other.name(),
+        }
+    }
+
     /// Spheres per element.
     pub fn spheres(self) -> usize {
         match self {
