@@ -136,3 +136,34 @@ fn bad_reproduce_input_exits_2() {
     );
     fails(&["reproduce"], "--out DIR is required");
 }
+
+/// `--collect` over a case that is none of the paper's beds (no Table 1 U_if, so no U/U_if):
+/// the tables and report.html come out and Fig. 9 is skipped with a note, not an error.
+#[test]
+fn collect_without_a_paper_bed_skips_fig9() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("plan.toml"), "cases = [\"default\"]\nset = []\n").unwrap();
+    std::fs::create_dir_all(dir.join("cases/default")).unwrap();
+    std::fs::write(
+        dir.join("cases/default/metrics.toml"),
+        "name = \"default\"\nshape = \"duo\"\nn = 60\nrho_p_over_rho_f = 2.76\nu_m_s = 0.16\n\
+         h_if_m = 0.04\nphi0 = 0.3\nanalysed_from_s = 0.6\nanalysed_to_s = 1.3\nh_m = 0.045\n\
+         h_over_d = 1.77\nwall_s = 60.0\nsimulated_s = 1.3\n",
+    )
+    .unwrap();
+    let out = fluidbed()
+        .args(["reproduce", "--collect", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("Fig. 9 not drawn"), "{stdout}");
+    assert!(!dir.join("h_lambda.png").exists());
+    common::report_references(&dir.join("report.html"));
+    assert!(dir.join("table.csv").is_file());
+}
