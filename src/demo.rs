@@ -26,6 +26,10 @@ pub struct DemoArgs {
     pub set: Vec<String>,
 }
 
+/// Tracks kept by `demo`: seen whole on at least this many frames (0.4 s at the high-speed
+/// camera's 200 fps; README "θ from images": 80 against 40 over ten realizations of the bed).
+const MIN_SEEN_FRAMES: usize = 80;
+
 pub fn run(a: &DemoArgs) -> CliResult {
     let start = Instant::now();
     prepare_out_dir(&a.out, a.force)?;
@@ -56,6 +60,7 @@ pub fn run(a: &DemoArgs) -> CliResult {
             0.0
         };
     let from = format!("{from_s}");
+    let min_seen = MIN_SEEN_FRAMES.to_string();
     let steps: Vec<(&str, Vec<String>)> = vec![
         ("simulate (CFD-DEM)", sim),
         (
@@ -82,12 +87,10 @@ pub fn run(a: &DemoArgs) -> CliResult {
                 // wall": the camera also sees beads further in, through the wall layer's gaps.
                 "--min-visible",
                 "0.95",
-                // …and stay in view: tracks seen whole on ≥ 80 frames (0.4 s at the
-                // high-speed camera's 200 fps; trackpy's filter_stubs). A bead glimpsed
-                // through a gap moves more than the wall layer (80 against 40: README
-                // "θ from images", ten realizations of this bed).
+                // …and stay in view (trackpy's filter_stubs): a bead glimpsed through a gap
+                // moves more than the wall layer.
                 "--min-seen-frames",
-                "80",
+                &min_seen,
             ]),
         ),
         (
@@ -187,6 +190,7 @@ pub fn run(a: &DemoArgs) -> CliResult {
         start.elapsed().as_secs_f64(),
         a.out.display()
     );
+    let tracks_what = format!("tracked beads (seen ≥ 95 % on ≥ {MIN_SEEN_FRAMES} frames)");
     for (f, what) in [
         ("case.toml", "the case"),
         (
@@ -197,7 +201,7 @@ pub fn run(a: &DemoArgs) -> CliResult {
             "movie/",
             "rendered high-speed movie: movie.avi, camera.toml, truth.csv",
         ),
-        ("tracks.csv", "tracked beads (seen ≥ 95 % on ≥ 80 frames)"),
+        ("tracks.csv", tracks_what.as_str()),
         ("analysis_tracked/theta.png", "10 log θ from the tracks"),
         (
             "analysis_direct/theta.png",

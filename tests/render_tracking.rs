@@ -51,9 +51,20 @@ fn simulate_default_case(seed: u64) -> (tempfile::TempDir, PathBuf) {
     (tmp, run)
 }
 
+/// What `demo` tracks: the rows of beads seen whole, of the tracks seen so on ≥ 80 frames.
+const DEMO_SELECTION: &[&str] = &["--min-visible", "0.95", "--min-seen-frames", "80"];
+
 /// Renders `run` (PNG frames, lossless) with `polarity` and the further render options
 /// `extra`, tracks it; returns the movie directory and the tracks.csv path.
 fn render_and_track(run: &Path, polarity: &str, extra: &[&str]) -> (tempfile::TempDir, PathBuf) {
+    let tmp = render(run, polarity, extra);
+    let tracks = track_movie(tmp.path(), "tracks.csv", &[]);
+    (tmp, tracks)
+}
+
+/// Renders `run` into DIR/movie (PNG frames, lossless) with `polarity` and the further render
+/// options `extra`; returns DIR.
+fn render(run: &Path, polarity: &str, extra: &[&str]) -> tempfile::TempDir {
     let tmp = tempfile::tempdir().expect("temp dir");
     let movie = tmp.path().join("movie");
     let mut args = vec![
@@ -70,8 +81,7 @@ fn render_and_track(run: &Path, polarity: &str, extra: &[&str]) -> (tempfile::Te
     args.extend_from_slice(extra);
     let o = fluidbed(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let tracks = track_movie(tmp.path(), "tracks.csv", &[]);
-    (tmp, tracks)
+    tmp
 }
 
 /// Tracks DIR/movie into DIR/NAME with the further `track` options `extra`.
@@ -258,11 +268,7 @@ fn tracked_theta_matches_direct_on_the_wall_layer() {
             &theta_analysis(&seen, from_s).0,
             &format!("{movie}, --min-visible 0.95"),
         );
-        let seen_long = track_movie(
-            dir.path(),
-            "seen_long.csv",
-            &["--min-visible", "0.95", "--min-seen-frames", "80"],
-        );
+        let seen_long = track_movie(dir.path(), "seen_long.csv", DEMO_SELECTION);
         let seen_long = difference(
             &theta_analysis(&seen_long, from_s).0,
             &format!("{movie}, --min-visible 0.95 --min-seen-frames 80"),
@@ -307,12 +313,8 @@ fn tracked_theta_matches_direct_over_realizations() {
             ("dark", "dark", &[][..]),
             ("bright with shadows", "bright", &["--shadows"][..]),
         ] {
-            let (dir, _) = render_and_track(&run, polarity, extra);
-            let tracks = track_movie(
-                dir.path(),
-                "seen_long.csv",
-                &["--min-visible", "0.95", "--min-seen-frames", "80"],
-            );
+            let dir = render(&run, polarity, extra);
+            let tracks = track_movie(dir.path(), "seen_long.csv", DEMO_SELECTION);
             let gap = mean_difference_db(
                 &theta_analysis(&tracks, from_s).0,
                 &direct,
