@@ -28,7 +28,7 @@
 //!    levels × px), the fraction of the rim that was seen and of the disc that matched.
 
 use crate::camera::Polarity;
-use crate::template::{BeadTemplate, FitScratch, TemplateFit};
+use crate::template::{BeadTemplate, FitError, FitLimits, TemplateFit};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -92,6 +92,21 @@ pub struct Detection {
     /// Fraction of the disc that agrees with the movie's bead template (0–1, about the
     /// visible fraction; the rim fraction when there is no template).
     pub match_fraction: f64,
+}
+
+impl Detection {
+    /// A bead placed by its template fit alone (no outline fit): its radius is the movie's
+    /// outline radius, its rim fraction 0.
+    fn from_template(m: &TemplateFit, mass: f64, radius: f64) -> Self {
+        Detection {
+            x: m.x,
+            y: m.y,
+            mass,
+            radius,
+            rim_fraction: 0.0,
+            match_fraction: m.match_fraction,
+        }
+    }
 }
 
 /// What the detector knows about a movie: polarity, background profile, noise and contrast.
@@ -217,11 +232,10 @@ impl BeadModel {
             .collect();
         let mut t = BeadTemplate::build(frames, &centres, self.rim_radius)?;
         for _ in 0..2 {
-            let mut s = FitScratch::default();
             for (f, cs) in frames.iter().zip(centres.iter_mut()) {
                 *cs = cs
                     .iter()
-                    .filter_map(|&c| t.fit(f, c, self.noise, 2.0, (&[], 0.0), &mut s).ok())
+                    .filter_map(|&c| t.fit(f, c, self.noise, &FitLimits::moving(2.0)).ok())
                     .filter(|m| m.match_fraction >= 0.9)
                     .map(|m| (m.x, m.y))
                     .collect();
@@ -355,7 +369,6 @@ pub struct Workspace {
     ray_c: Vec<(f64, f64)>,
     disc: Vec<(i32, i32)>,
     disc_r: f64,
-    fit: FitScratch,
 }
 
 impl Workspace {
@@ -1147,48 +1160,66 @@ impl Workspace {
             .candidates(img, model, params, (Some(cap), true), threshold)
             .to_vec();
         let con = std::mem::take(&mut self.con);
-        let mut fit = std::mem::take(&mut self.fit);
-        let mut found: Vec<(Detection, f32)> = cands
-            .iter()
-            .filter_map(|&(x, y, v)| {
-                let rim = self.refine(&con, model, params, (x, y));
-                let Some(t) = &model.template else {
-                    return rim.map(|d| (d, v));
-                };
-                let start = rim.map_or((x, y), |d| (d.x, d.y));
-                let fit_from = |at, fit: &mut FitScratch| {
-                    t.fit(img, at, model.noise, TEMPLATE_MOVE_PX, (&[], 0.0), fit)
-                };
-                let (m, rim) = match fit_from(start, &mut fit) {
-                    Ok(m) => (m, rim),
-                    // The peak sits between beads and its fit ran off toward one (often a
-                    // bead in front of two half-hidden ones, whose votes outweigh its own):
-                    // fit again from there, as a bead with no outline fit.
-                    Err(Some(heading)) => (fit_from(heading, &mut fit).ok()?, None),
-                    Err(None) => return None,
-                };
-                let need = params.min_match + if rim.is_some() { 0.0 } else { NO_RIM_MATCH };
-                (m.match_fraction >= need).then(|| {
-                    let mut d = rim.unwrap_or(Detection {
+        // Beads placed so far (strongest votes first): a weaker vote beside one, whose fit
+        // walks onto it, stops there instead of placing it a second time.
+        let mut claimed: Vec<(f64, f64)> = Vec::new();
+        let claimed_r_px = CLAIMED * params.diameter_px;
+        let mut found: Vec<(Detection, f32)> = Vec::new();
+        for &(x, y, v) in &cands {
+            let Some(t) = &model.template else {
+                found.extend(self.refine(&con, model, params, (x, y)).map(|d| (d, v)));
+                continue;
+            };
+            let limits = FitLimits {
+                claimed: &claimed,
+                claimed_r_px,
+                ..FitLimits::moving(TEMPLATE_MOVE_PX)
+            };
+            let fit_from = |at| t.fit(img, at, model.noise, &limits);
+            // The peak sits between beads and its fit ran off toward one (often a bead in
+            // front of two half-hidden ones, whose votes outweigh its own): fit again from
+            // there, as a bead with no outline fit.
+            let from_vote = match fit_from((x, y)) {
+                Err(FitError::Heading(hx, hy)) => fit_from((hx, hy)),
+                m => m,
+            };
+            // Template first: a bead matching well enough to stand without an outline fit
+            // needs none (the outline fit cost as much as the template fit and only gave it a
+            // start). The outline is fitted only for the beads that need its evidence: those
+            // matching on less, mostly half hidden, and those whose fit from the vote failed
+            // (on small beads a vote off the centre; skipping these lost 0.9 % of the
+            // conventional camera's dark beads).
+            let no_rim_need = params.min_match + NO_RIM_MATCH;
+            let detection = match from_vote {
+                Ok(m) if m.match_fraction >= no_rim_need => {
+                    let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
+                    Some(Detection::from_template(&m, mass, model.rim_radius))
+                }
+                // A negative gain is a gap: on the conventional camera's test movies 45 % of
+                // the failed fits, and of them one in 700 found a bead by its outline.
+                Err(FitError::Claimed | FitError::Inverted) => None,
+                _ => self.refine(&con, model, params, (x, y)).and_then(|rim| {
+                    let m = match fit_from((rim.x, rim.y)) {
+                        Ok(m) => m,
+                        Err(FitError::Heading(hx, hy)) => fit_from((hx, hy))
+                            .ok()
+                            .filter(|m| m.match_fraction >= no_rim_need)?,
+                        Err(_) => return None,
+                    };
+                    (m.match_fraction >= params.min_match).then_some(Detection {
                         x: m.x,
                         y: m.y,
-                        mass: 0.0,
-                        radius: model.rim_radius,
-                        rim_fraction: 0.0,
-                        match_fraction: 0.0,
-                    });
-                    d.x = m.x;
-                    d.y = m.y;
-                    d.match_fraction = m.match_fraction;
-                    if d.mass == 0.0 {
-                        d.mass = self.disc_mass(&con, (m.x, m.y), params.radius());
-                    }
-                    (d, v)
-                })
-            })
-            .collect();
+                        match_fraction: m.match_fraction,
+                        ..rim
+                    })
+                }),
+            };
+            if let Some(d) = detection {
+                claimed.push((d.x, d.y));
+                found.push((d, v));
+            }
+        }
         self.con = con;
-        self.fit = fit;
         // Two candidates may converge on one bead: keep the one that fits it best.
         found.sort_by(|a, b| {
             (b.0.match_fraction, b.1)
@@ -1283,15 +1314,12 @@ impl Workspace {
         front: &[(f64, f64)],
     ) -> Option<TemplateFit> {
         let r = model.rim_radius;
-        t.fit(
-            img,
-            at,
-            model.noise,
-            0.25 * r,
-            (front, r + 0.5),
-            &mut self.fit,
-        )
-        .ok()
+        let limits = FitLimits {
+            front,
+            front_r_px: r + 0.5,
+            ..FitLimits::moving(0.25 * r)
+        };
+        t.fit(img, at, model.noise, &limits).ok()
     }
 
     /// The fallback when a bead fails with every overlapping detection masked: the order by
@@ -1360,14 +1388,7 @@ impl Workspace {
                 continue;
             };
             let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
-            kept.push(Detection {
-                x: m.x,
-                y: m.y,
-                mass,
-                radius: r,
-                rim_fraction: 0.0,
-                match_fraction: m.match_fraction,
-            });
+            kept.push(Detection::from_template(&m, mass, r));
         }
         self.con = con;
     }
@@ -1400,6 +1421,10 @@ const MIN_MASS_SHARE: f64 = 0.5;
 
 /// A detection matching on this share of its disc is seen whole: nothing hides it.
 const WHOLE_MATCH: f64 = 0.97;
+
+/// A candidate's fit that comes this close (in diameters) to a bead already placed, once its
+/// robust passes begin, is placing that bead again.
+const CLAIMED: f64 = 0.15;
 
 /// A vote peak this far (in diameters) from every detection gets a second chance.
 const ORPHAN_CLEAR: f64 = 0.35;

@@ -28,6 +28,11 @@ const HUBER_ITERATIONS: usize = 3;
 pub struct BeadTemplate {
     /// Samples on a (2 half / STEP + 1)² grid centred on the bead, row-major (y, then x).
     values: Vec<f32>,
+    /// The samples split by column parity: `phases[p][v · half_n + i]` = sample (v, 2i + p),
+    /// so the four bilinear neighbours of a row of pixels (template step ½ px) are four
+    /// contiguous runs.
+    phases: [Vec<f32>; 2],
+    half_n: usize,
     n: usize,
     half_px: f64,
     /// Radius (px) inside which pixels are fitted.
@@ -49,11 +54,162 @@ pub struct TemplateFit {
     pub gain: f64,
 }
 
-/// Reusable buffers of [`BeadTemplate::fit`].
+/// What bounds a template fit.
+#[derive(Debug, Clone, Copy)]
+pub struct FitLimits<'a> {
+    /// Farthest the centre may move from the start (px).
+    pub max_move_px: f64,
+    /// Centres of beads in front of this one, and the radius (px) they hide around them.
+    pub front: &'a [(f64, f64)],
+    pub front_r_px: f64,
+    /// Centres of beads already placed: a fit that comes within `claimed_r_px` of one once
+    /// its robust passes begin is placing that bead again and stops.
+    pub claimed: &'a [(f64, f64)],
+    pub claimed_r_px: f64,
+}
+
+impl FitLimits<'_> {
+    /// A free fit: moving at most `max_move_px`, nothing in front, nothing placed.
+    pub fn moving(max_move_px: f64) -> Self {
+        FitLimits {
+            max_move_px,
+            front: &[],
+            front_r_px: 0.0,
+            claimed: &[],
+            claimed_r_px: 0.0,
+        }
+    }
+}
+
+/// Why a template fit failed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FitError {
+    /// Too few pixels, a singular system, a gain out of range or a non-finite centre.
+    Diverged,
+    /// The centre left the circle of `max_move_px`, heading for this point (a bead there,
+    /// not at the start).
+    Heading(f64, f64),
+    /// The gain turned negative: the pixels look like the bead's negative, a gap between
+    /// beads (NaN gains are [`FitError::Diverged`]).
+    Inverted,
+    /// The fit reached a bead already placed ([`FitLimits::claimed`]).
+    Claimed,
+}
+
+/// Pixels of a disc row handled together: fixed-size lane arrays the compiler vectorizes.
+const LANES: usize = 8;
+
+/// Weighted sums of the Gauss–Newton normal equations of the fit in (cx, cy, a, b), per lane:
+/// the Jacobian's first three entries vary per pixel, the offset's is 1. Lanes hold f32 (a
+/// few hundred terms each), reduced in f64.
 #[derive(Default)]
-pub struct FitScratch {
-    res: Vec<f32>,
-    jac: Vec<[f32; 3]>,
+struct LaneSums {
+    /// Σ w j_p j_q, p ≤ q < 3.
+    jj: [[f32; LANES]; 6],
+    /// Σ w j_p.
+    j: [[f32; LANES]; 3],
+    /// Σ w r j_p.
+    rj: [[f32; LANES]; 3],
+    /// Σ w r, Σ w.
+    r: [f32; LANES],
+    w: [f32; LANES],
+    /// Pixels fitted, and those within the inlier bound.
+    fitted: [f32; LANES],
+    inliers: [f32; LANES],
+}
+
+/// One chunk of up to [`LANES`] pixels of a disc row, laid out for [`LaneSums::add`].
+struct Chunk {
+    img: [f32; LANES],
+    /// Bilinear neighbours in the template: (u, v), (u + 1, v), (u, v + 1), (u + 1, v + 1).
+    ta: [f32; LANES],
+    tb: [f32; LANES],
+    tc: [f32; LANES],
+    td: [f32; LANES],
+    /// 1 for the pixels fitted, 0 for the lanes past the row's end, hidden or off the
+    /// checkerboard.
+    on: [f32; LANES],
+}
+
+/// The per-iteration constants of [`LaneSums::add`].
+struct Pass {
+    /// Bilinear weights, the same for every pixel.
+    fu: f32,
+    fv: f32,
+    gain: f32,
+    offset: f32,
+    /// Robust weight's threshold c, the inlier bound, and Tukey (else Huber).
+    c: f32,
+    inlier_bound: f32,
+    tukey: bool,
+}
+
+impl LaneSums {
+    #[inline(always)]
+    fn add(&mut self, k: &Chunk, p: &Pass) {
+        let inv_step = (1.0 / STEP) as f32;
+        for l in 0..LANES {
+            let (ta, tb, tc, td) = (k.ta[l], k.tb[l], k.tc[l], k.td[l]);
+            let t = (1.0 - p.fv) * (ta + p.fu * (tb - ta)) + p.fv * (tc + p.fu * (td - tc));
+            let tx = ((1.0 - p.fv) * (tb - ta) + p.fv * (td - tc)) * inv_step;
+            let ty = ((tc - ta) + p.fu * ((td - tc) - (tb - ta))) * inv_step;
+            let res = k.img[l] - (p.gain * t + p.offset);
+            let e = res.abs();
+            let on = k.on[l];
+            let wgt = if p.tukey {
+                let q = 1.0 - (e / p.c) * (e / p.c);
+                if e < p.c {
+                    q * q
+                } else {
+                    0.0
+                }
+            } else if e <= p.c {
+                1.0
+            } else {
+                p.c / e
+            };
+            let wgt = wgt * on;
+            let inlier = if e <= p.inlier_bound { on } else { 0.0 };
+            let j = [-p.gain * tx, -p.gain * ty, t];
+            let wj = [wgt * j[0], wgt * j[1], wgt * j[2]];
+            let wr = wgt * res;
+            self.jj[0][l] += wj[0] * j[0];
+            self.jj[1][l] += wj[0] * j[1];
+            self.jj[2][l] += wj[0] * j[2];
+            self.jj[3][l] += wj[1] * j[1];
+            self.jj[4][l] += wj[1] * j[2];
+            self.jj[5][l] += wj[2] * j[2];
+            for q in 0..3 {
+                self.j[q][l] += wj[q];
+                self.rj[q][l] += wr * j[q];
+            }
+            self.r[l] += wr;
+            self.w[l] += wgt;
+            self.fitted[l] += on;
+            self.inliers[l] += inlier;
+        }
+    }
+
+    /// Pixels fitted and inliers.
+    fn counts(&self) -> (usize, usize) {
+        let sum = |x: &[f32; LANES]| x.iter().map(|&v| v as usize).sum();
+        (sum(&self.fitted), sum(&self.inliers))
+    }
+
+    /// The 4×4 normal matrix (upper triangle) and right-hand side.
+    fn into_system(self) -> ([[f64; 4]; 4], [f64; 4]) {
+        let sum = |x: &[f32; LANES]| x.iter().map(|&v| f64::from(v)).sum::<f64>();
+        let jj = self.jj.each_ref().map(sum);
+        let j = self.j.each_ref().map(sum);
+        let m = [
+            [jj[0], jj[1], jj[2], j[0]],
+            [0.0, jj[3], jj[4], j[1]],
+            [0.0, 0.0, jj[5], j[2]],
+            [0.0, 0.0, 0.0, sum(&self.w)],
+        ];
+        let rj = self.rj.each_ref().map(sum);
+        (m, [rj[0], rj[1], rj[2], sum(&self.r)])
+    }
 }
 
 /// Bilinear sample of an image; `None` outside it.
@@ -115,8 +271,24 @@ impl BeadTemplate {
         inside.sort_by(f32::total_cmp);
         let pct = |q: f64| inside[((inside.len() - 1) as f64 * q) as usize];
         let contrast = (pct(0.95) - pct(0.05)).max(1e-3);
+        let half_n = n.div_ceil(2);
+        let phase = |p: usize| -> Vec<f32> {
+            (0..n * half_n)
+                .map(|k| {
+                    let (v, i) = (k / half_n, k % half_n);
+                    values
+                        .get(v * n + 2 * i + p)
+                        .copied()
+                        .filter(|_| 2 * i + p < n)
+                })
+                .map(|x| x.unwrap_or(0.0))
+                .collect()
+        };
+        let phases = [phase(0), phase(1)];
         Some(BeadTemplate {
             values,
+            phases,
+            half_n,
             n,
             half_px,
             fit_radius_px: radius_px - EDGE_PX,
@@ -125,20 +297,17 @@ impl BeadTemplate {
     }
 
     /// Fits the template to the bead near `start` in `img`. `noise` is the frames' noise σ
-    /// (0–1 grey). Pixels within `front.1` px of a centre in `front.0` (beads in front of
-    /// this one) are not fitted and count as unmatched. Fails with `Err(Some(p))` when the fit
-    /// leaves the circle of `max_move_px` heading for `p` (a bead there, not at `start`), with
-    /// `Err(None)` when it diverges.
+    /// (0–1 grey). Pixels within `limits.front_r_px` of a centre in `limits.front` (beads in
+    /// front of this one) are not fitted and count as unmatched.
     pub fn fit(
         &self,
         img: &Array2<f32>,
         start: (f64, f64),
         noise: f32,
-        max_move_px: f64,
-        front: (&[(f64, f64)], f64),
-        s: &mut FitScratch,
-    ) -> Result<TemplateFit, Option<(f64, f64)>> {
-        let (front, front_r) = front;
+        limits: &FitLimits,
+    ) -> Result<TemplateFit, FitError> {
+        let (front, front_r) = (limits.front, limits.front_r_px);
+        let max_move_px = limits.max_move_px;
         let front_r2 = front_r * front_r;
         let (h, w) = img.dim();
         let (mut cx, mut cy) = start;
@@ -147,25 +316,45 @@ impl BeadTemplate {
         let ri = r.ceil() as i64;
         let mut inliers = 0usize;
         let mut disc = 0usize;
+        // The image's rows as one contiguous slice (frames are standard layout; a view that
+        // is not is copied once).
+        let owned;
+        let pix: &[f32] = match img.as_slice() {
+            Some(p) => p,
+            None => {
+                owned = img.as_standard_layout().into_owned();
+                owned.as_slice().unwrap_or(&[])
+            }
+        };
         for it in 0..=ITERATIONS {
             // Residual scale: noise plus a small relative mismatch of the median shape.
             let sigma = 2.0 * noise + 0.03 * (a.abs() as f32) * self.contrast;
-            s.res.clear();
-            s.jac.clear();
+            let tukey = it >= HUBER_ITERATIONS;
+            let inlier_bound = 3.0 * sigma;
             disc = 0;
+            let mut acc = LaneSums::default();
             let (x0, y0) = (cx.round() as i64, cy.round() as i64);
             // The Huber passes only bring the fit near: every other pixel (a checkerboard)
             // does that at half the cost; the Tukey passes, and the match, use them all.
             let sparse = it < HUBER_ITERATIONS;
             // Template coordinates u = (px − cx + half) / STEP: with STEP = ½ px, u = 2 px +
             // u0, so the bilinear weights are the same for every pixel of the fit (no clamp:
-            // the fit disc lies 1.8 px inside the template).
+            // the fit disc lies 1.8 px inside the template). With u0 = 2k + p the pixel px
+            // reads phase p at column px + k and phase 1 − p at px + k + p.
             let (u0, v0) = ((self.half_px - cx) / STEP, (self.half_px - cy) / STEP);
             let (iu0, iv0) = (u0.floor(), v0.floor());
-            let (fu, fv) = ((u0 - iu0) as f32, (v0 - iv0) as f32);
+            let pass = Pass {
+                fu: (u0 - iu0) as f32,
+                fv: (v0 - iv0) as f32,
+                gain: a as f32,
+                offset: b as f32,
+                c: if tukey { 4.685 * sigma } else { 1.345 * sigma },
+                inlier_bound,
+                tukey,
+            };
             let (iu0, iv0) = (iu0 as i64, iv0 as i64);
-            let n = self.n as i64;
-            let (ga, gb) = (a as f32, b as f32);
+            let (k_u, p_u) = (iu0.div_euclid(2), iu0.rem_euclid(2) as usize);
+            let half_n = self.half_n as i64;
             for py in y0 - ri..=y0 + ri {
                 let qy = py as f64 - cy;
                 let span2 = r * r - qy * qy;
@@ -179,94 +368,109 @@ impl BeadTemplate {
                 if hi < lo {
                     continue;
                 }
-                let inside_row = py >= 0 && py < h as i64;
-                let row_v = 2 * py + iv0;
-                for px in lo..=hi {
-                    if sparse && (px + py) & 1 == 1 {
-                        continue;
-                    }
-                    disc += 1;
-                    if !inside_row || px < 0 || px >= w as i64 {
-                        continue;
-                    }
-                    let (fx, fy) = (px as f64, py as f64);
-                    if !front.is_empty()
-                        && front.iter().any(|&(ox, oy)| {
-                            (fx - ox) * (fx - ox) + (fy - oy) * (fy - oy) < front_r2
-                        })
-                    {
-                        continue;
-                    }
-                    let o = (row_v * n + 2 * px + iu0) as usize;
-                    let vals = &self.values;
-                    let (ta, tb, tc, td) =
-                        (vals[o], vals[o + 1], vals[o + self.n], vals[o + self.n + 1]);
-                    let t = (1.0 - fv) * (ta + fu * (tb - ta)) + fv * (tc + fu * (td - tc));
-                    let tx = ((1.0 - fv) * (tb - ta) + fv * (td - tc)) / STEP as f32;
-                    let ty = ((tc - ta) + fu * ((td - tc) - (tb - ta))) / STEP as f32;
-                    s.res.push(img[[py as usize, px as usize]] - (ga * t + gb));
-                    s.jac.push([-ga * tx, -ga * ty, t]);
-                }
-            }
-            if s.res.len() < 20 {
-                return Err(None);
-            }
-            let tukey = it >= HUBER_ITERATIONS;
-            let c = if tukey { 4.685 * sigma } else { 1.345 * sigma };
-            let mut m = [[0.0f64; 4]; 4];
-            let mut g = [0.0f64; 4];
-            inliers = 0;
-            for (res, j) in s.res.iter().zip(&s.jac) {
-                let e = res.abs();
-                if e <= 3.0 * sigma {
-                    inliers += 1;
-                }
-                let wgt = if tukey {
-                    if e >= c {
-                        0.0
+                disc += if sparse {
+                    // Pixels with px + py even in lo..=hi.
+                    let first = lo + (lo + py).rem_euclid(2);
+                    if first > hi {
+                        0
                     } else {
-                        let q = 1.0 - (e / c) * (e / c);
-                        q * q
+                        ((hi - first) / 2 + 1) as usize
                     }
-                } else if e <= c {
-                    1.0
                 } else {
-                    c / e
+                    (hi - lo + 1) as usize
                 };
-                if wgt == 0.0 {
+                if py < 0 || py >= h as i64 {
                     continue;
                 }
-                let wgt = f64::from(wgt);
-                // The normal matrix is symmetric: its upper triangle, mirrored below. The
-                // offset's Jacobian entry is 1, so its row is the weighted sums alone.
-                let jf = [f64::from(j[0]), f64::from(j[1]), f64::from(j[2])];
-                let wr = wgt * f64::from(*res);
-                for p in 0..3 {
-                    g[p] += wr * jf[p];
-                    let wj = wgt * jf[p];
-                    for q in p..3 {
-                        m[p][q] += wj * jf[q];
-                    }
-                    m[p][3] += wj;
+                let (lo, hi) = (lo.max(0), hi.min(w as i64 - 1));
+                if hi < lo {
+                    continue;
                 }
-                g[3] += wr;
-                m[3][3] += wgt;
+                let row = &pix[py as usize * w..(py as usize + 1) * w];
+                let v = 2 * py + iv0;
+                let t_row = |phase: usize, v: i64, col: i64| {
+                    let start = (v * half_n + col) as usize;
+                    &self.phases[phase][start..]
+                };
+                let a_run = t_row(p_u, v, lo + k_u);
+                let b_run = t_row(1 - p_u, v, lo + k_u + p_u as i64);
+                let c_run = t_row(p_u, v + 1, lo + k_u);
+                let d_run = t_row(1 - p_u, v + 1, lo + k_u + p_u as i64);
+                let fy = py as f64;
+                let mut base = lo;
+                while base <= hi {
+                    let len = ((hi - base + 1) as usize).min(LANES);
+                    let o = (base - lo) as usize;
+                    let mut k = Chunk {
+                        img: [0.0; LANES],
+                        ta: [0.0; LANES],
+                        tb: [0.0; LANES],
+                        tc: [0.0; LANES],
+                        td: [0.0; LANES],
+                        on: [0.0; LANES],
+                    };
+                    k.img[..len].copy_from_slice(&row[base as usize..base as usize + len]);
+                    k.ta[..len].copy_from_slice(&a_run[o..o + len]);
+                    k.tb[..len].copy_from_slice(&b_run[o..o + len]);
+                    k.tc[..len].copy_from_slice(&c_run[o..o + len]);
+                    k.td[..len].copy_from_slice(&d_run[o..o + len]);
+                    let odd = ((base + py) & 1) as usize;
+                    for (l, on) in k.on[..len].iter_mut().enumerate() {
+                        *on = if sparse && (l + odd) & 1 == 1 {
+                            0.0
+                        } else {
+                            1.0
+                        };
+                    }
+                    if !front.is_empty() {
+                        for (l, on) in k.on[..len].iter_mut().enumerate() {
+                            let fx = (base + l as i64) as f64;
+                            if front.iter().any(|&(ox, oy)| {
+                                (fx - ox) * (fx - ox) + (fy - oy) * (fy - oy) < front_r2
+                            }) {
+                                *on = 0.0;
+                            }
+                        }
+                    }
+                    acc.add(&k, &pass);
+                    base += LANES as i64;
+                }
             }
+            let (fitted, inl) = acc.counts();
+            inliers = inl;
+            if fitted < 20 {
+                return Err(FitError::Diverged);
+            }
+            let (mut m, g) = acc.into_system();
             (m[1][0], m[2][0], m[3][0]) = (m[0][1], m[0][2], m[0][3]);
             (m[2][1], m[3][1], m[3][2]) = (m[1][2], m[1][3], m[2][3]);
             if it == ITERATIONS {
                 break;
             }
-            let d = solve4(m, g).ok_or(None)?;
+            let d = solve4(m, g).ok_or(FitError::Diverged)?;
             cx += d[0];
             cy += d[1];
             a += d[2];
             b += d[3];
+            if a <= 0.0 {
+                return Err(FitError::Inverted);
+            }
             if !(cx.is_finite() && cy.is_finite() && a > 0.2 && a < 5.0) {
-                return Err(None);
+                return Err(FitError::Diverged);
             }
             if (cx - start.0).hypot(cy - start.1) > max_move_px {
-                return Err(Some((cx, cy)));
+                return Err(FitError::Heading(cx, cy));
+            }
+            // Once the Huber passes have brought it near, a fit on a bead already placed
+            // (a weaker vote beside it) would only place it again: two thirds of the full
+            // fits of a dense bed did.
+            if it + 1 == HUBER_ITERATIONS
+                && limits
+                    .claimed
+                    .iter()
+                    .any(|&(ox, oy)| (cx - ox).hypot(cy - oy) < limits.claimed_r_px)
+            {
+                return Err(FitError::Claimed);
             }
             if tukey && d[0].hypot(d[1]) < 0.003 {
                 break;
