@@ -17,6 +17,7 @@ pub mod phi_field;
 pub mod preview;
 pub mod render;
 pub mod report;
+mod simd;
 pub mod spheres;
 pub mod template;
 pub mod theta;

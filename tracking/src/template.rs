@@ -306,6 +306,18 @@ impl BeadTemplate {
         noise: f32,
         limits: &FitLimits,
     ) -> Result<TemplateFit, FitError> {
+        crate::simd::on_avx2(|| self.fit_lanes(img, start, noise, limits))
+    }
+
+    /// [`BeadTemplate::fit`]'s body, inlined into the AVX2 build of [`crate::simd::on_avx2`].
+    #[inline(always)]
+    fn fit_lanes(
+        &self,
+        img: &Array2<f32>,
+        start: (f64, f64),
+        noise: f32,
+        limits: &FitLimits,
+    ) -> Result<TemplateFit, FitError> {
         let (front, front_r) = (limits.front, limits.front_r_px);
         let max_move_px = limits.max_move_px;
         let front_r2 = front_r * front_r;
