@@ -434,12 +434,14 @@ impl BeadTemplate {
                             1.0
                         };
                     }
-                    if !front.is_empty() {
-                        for (l, on) in k.on[..len].iter_mut().enumerate() {
-                            let fx = (base + l as i64) as f64;
-                            if front.iter().any(|&(ox, oy)| {
-                                (fx - ox) * (fx - ox) + (fy - oy) * (fy - oy) < front_r2
-                            }) {
+                    // Beads in front: lane distances in f32 relative to each centre (a few
+                    // tens of px), so the test runs on the lanes too.
+                    for &(ox, oy) in front {
+                        let dy2 = ((fy - oy) * (fy - oy)) as f32;
+                        let dx0 = (base as f64 - ox) as f32;
+                        for (l, on) in k.on.iter_mut().enumerate() {
+                            let dx = dx0 + l as f32;
+                            if dx * dx + dy2 < front_r2 as f32 {
                                 *on = 0.0;
                             }
                         }
