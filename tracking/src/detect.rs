@@ -1165,6 +1165,7 @@ impl Workspace {
         let mut claimed: Vec<(f64, f64)> = Vec::new();
         let claimed_r_px = CLAIMED * params.diameter_px;
         let mut found: Vec<(Detection, f32)> = Vec::new();
+        let mut not_gaps: Vec<(f64, f64, f32)> = Vec::with_capacity(cands.len());
         for &(x, y, v) in &cands {
             let Some(t) = &model.template else {
                 found.extend(self.refine(&con, model, params, (x, y)).map(|d| (d, v)));
@@ -1183,6 +1184,10 @@ impl Workspace {
                 Err(FitError::Heading(hx, hy)) => fit_from((hx, hy)),
                 m => m,
             };
+            // A gap's vote gets no second chance either (its masked fit is a gap again).
+            if from_vote != Err(FitError::Inverted) {
+                not_gaps.push((x, y, v));
+            }
             // Template first: a bead matching well enough to stand without an outline fit
             // needs none (the outline fit cost as much as the template fit and only gave it a
             // start). The outline is fitted only for the beads that need its evidence: those
@@ -1234,7 +1239,7 @@ impl Workspace {
         let mut out: Vec<Detection> = found.into_iter().map(|d| d.0).collect();
         if let Some(t) = &model.template {
             out = self.behind_front_beads(img, model, params, t, out);
-            self.second_chance(img, model, params, t, &cands, &mut out);
+            self.second_chance(img, model, params, t, &not_gaps, &mut out);
         }
         self.drop_faint(&mut out, img.dim());
         out.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
