@@ -1164,6 +1164,7 @@ impl Workspace {
         // walks onto it, stops there instead of placing it a second time.
         let mut claimed: Vec<(f64, f64)> = Vec::new();
         let claimed_r_px = CLAIMED * params.diameter_px;
+        let no_rim_need = params.min_match + NO_RIM_MATCH;
         let mut found: Vec<(Detection, f32)> = Vec::new();
         let mut not_gaps: Vec<(f64, f64, f32)> = Vec::with_capacity(cands.len());
         for &(x, y, v) in &cands {
@@ -1194,7 +1195,6 @@ impl Workspace {
             // matching on less, mostly half hidden, and those whose fit from the vote failed
             // (on small beads a vote off the centre; skipping these lost 0.9 % of the
             // conventional camera's dark beads).
-            let no_rim_need = params.min_match + NO_RIM_MATCH;
             let detection = match from_vote {
                 Ok(m) if m.match_fraction >= no_rim_need => {
                     let mass = self.disc_mass(&con, (m.x, m.y), params.radius());

@@ -26,14 +26,12 @@ const HUBER_ITERATIONS: usize = 3;
 /// The appearance of one bead of the movie.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BeadTemplate {
-    /// Samples on a (2 half / STEP + 1)² grid centred on the bead, row-major (y, then x).
-    values: Vec<f32>,
-    /// The samples split by column parity: `phases[p][v · half_n + i]` = sample (v, 2i + p),
+    /// Samples on an n × n grid (n = 2 half / STEP + 1) centred on the bead, split by column
+    /// parity: `phases[p][v · half_n + i]` = sample (row v, column 2i + p), half_n = ⌈n / 2⌉,
     /// so the four bilinear neighbours of a row of pixels (template step ½ px) are four
     /// contiguous runs.
     phases: [Vec<f32>; 2],
     half_n: usize,
-    n: usize,
     half_px: f64,
     /// Radius (px) inside which pixels are fitted.
     fit_radius_px: f64,
@@ -273,23 +271,14 @@ impl BeadTemplate {
         let contrast = (pct(0.95) - pct(0.05)).max(1e-3);
         let half_n = n.div_ceil(2);
         let phase = |p: usize| -> Vec<f32> {
-            (0..n * half_n)
-                .map(|k| {
-                    let (v, i) = (k / half_n, k % half_n);
-                    values
-                        .get(v * n + 2 * i + p)
-                        .copied()
-                        .filter(|_| 2 * i + p < n)
-                })
-                .map(|x| x.unwrap_or(0.0))
+            values
+                .chunks(n)
+                .flat_map(|row| (0..half_n).map(move |i| row.get(2 * i + p).map_or(0.0, |&x| x)))
                 .collect()
         };
-        let phases = [phase(0), phase(1)];
         Some(BeadTemplate {
-            values,
-            phases,
+            phases: [phase(0), phase(1)],
             half_n,
-            n,
             half_px,
             fit_radius_px: radius_px - EDGE_PX,
             contrast,
