@@ -13,7 +13,13 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Case keys a resume may change; every other key is fixed by the checkpoint.
-const RESUMABLE_KEYS: [&str; 2] = ["time.end_s", "output.checkpoint_s"];
+/// `time.coupling_interval` changes the fluid step from the checkpoint on (CFDEM users
+/// coarsen or refine the coupling on a restart in the same way).
+const RESUMABLE_KEYS: [&str; 3] = [
+    "time.end_s",
+    "output.checkpoint_s",
+    "time.coupling_interval",
+];
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
@@ -31,8 +37,9 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "RUN")]
     pub resume: Option<PathBuf>,
     /// Override a case key, e.g. `--set particles.count=150` or `--set fluid.enabled=false`
-    /// (repeatable; values in SI units). With --resume only time.end_s and
-    /// output.checkpoint_s may be set.
+    /// (repeatable; values in SI units). With --resume only time.end_s,
+    /// output.checkpoint_s and time.coupling_interval (DEM steps per fluid step, from the
+    /// checkpoint on) may be set.
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
     /// Threads. With the fluid on, 2 or more run the fluid step on a thread of its own beside
@@ -128,7 +135,7 @@ fn resume(
         if !RESUMABLE_KEYS.contains(&key) {
             return Err(CliError::Input(format!(
                 "--set {s}: a resumed run keeps its case; only {} may change",
-                RESUMABLE_KEYS.join(" and ")
+                RESUMABLE_KEYS.join(", ")
             )));
         }
     }
@@ -140,6 +147,7 @@ fn resume(
                 .map_err(|e| CliError::Input(e.to_string()))?;
             sim.case.time.end_s = case.time.end_s;
             sim.case.output.checkpoint_s = case.output.checkpoint_s;
+            sim.set_coupling_interval(case.time.coupling_interval);
             write_atomic(&case_path, to_toml(&sim.case).as_bytes())
                 .map_err(|e| CliError::Failed(format!("{}: {e}", case_path.display())))?;
             let t0 = sim.dem.time_s;

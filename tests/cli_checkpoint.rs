@@ -77,6 +77,55 @@ fn t_plus_resume_to_2t_is_byte_identical_to_2t() {
     assert!(case_after.contains("end_s = 0.06"), "{case_after}");
 }
 
+/// `--resume RUN --set time.coupling_interval=N` refines the fluid step from the checkpoint
+/// on: the tables up to it are the run's own bytes, after it they follow the new step (they
+/// differ from resuming at the old one), and case.toml records the new interval.
+#[test]
+fn a_resume_may_change_the_coupling_interval() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = write_case(tmp.path());
+    let c = case.to_str().unwrap();
+    let (same, finer) = (tmp.path().join("same"), tmp.path().join("finer"));
+    for dir in [&same, &finer] {
+        let d = dir.to_str().unwrap();
+        run_ok(&["simulate", c, "--out", d, "--set", "time.end_s=0.03"]);
+    }
+    let half = std::fs::read_to_string(same.join("bed.csv")).unwrap();
+    run_ok(&[
+        "simulate",
+        "--resume",
+        same.to_str().unwrap(),
+        "--set",
+        "time.end_s=0.04",
+    ]);
+    run_ok(&[
+        "simulate",
+        "--resume",
+        finer.to_str().unwrap(),
+        "--set",
+        "time.end_s=0.04",
+        "--set",
+        "time.coupling_interval=25",
+    ]);
+    let (a, b) = (
+        std::fs::read_to_string(same.join("bed.csv")).unwrap(),
+        std::fs::read_to_string(finer.join("bed.csv")).unwrap(),
+    );
+    let rows = half.lines().count();
+    let head = |s: &str| s.lines().take(rows).collect::<Vec<_>>().join("\n");
+    assert_eq!(head(&a), head(&b), "the rows up to the checkpoint");
+    assert_eq!(a.lines().count(), b.lines().count());
+    assert_ne!(
+        a, b,
+        "the finer fluid step changed nothing after the checkpoint"
+    );
+    let case_after = std::fs::read_to_string(finer.join("case.toml")).unwrap();
+    assert!(
+        case_after.contains("coupling_interval = 25"),
+        "{case_after}"
+    );
+}
+
 #[test]
 fn killed_with_sigkill_at_random_moments_it_always_resumes_to_the_same_bytes() {
     let tmp = tempfile::tempdir().unwrap();

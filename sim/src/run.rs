@@ -256,6 +256,16 @@ impl Simulation {
     }
 
     /// Inlet mean velocity at time `t_s` (see [`Case::inlet_velocity_m_s`]).
+    /// Sets `time.coupling_interval` (DEM steps per fluid step) and the fluid step with it,
+    /// from the next exchange on; the flow field carries over.
+    pub fn set_coupling_interval(&mut self, steps: usize) {
+        let steps = steps.max(1);
+        self.case.time.coupling_interval = steps;
+        if let Some(fluid) = self.fluid.as_mut() {
+            fluid.flow.params.dt_s = self.case.time.dem_dt_s * steps as f64;
+        }
+    }
+
     pub fn inlet_velocity(&self, t_s: f64) -> f64 {
         self.case.inlet_velocity_m_s(t_s)
     }
@@ -534,7 +544,22 @@ impl Simulation {
 
 #[cfg(test)]
 mod tests {
-    use super::OverlapChoice;
+    use super::{OverlapChoice, Simulation};
+
+    /// A new coupling interval sets the fluid step to interval × DEM step.
+    #[test]
+    fn the_coupling_interval_sets_the_fluid_step() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cases/default.toml");
+        let case = crate::case_file::load_case(&path, &["time.coupling_interval=50".into()])
+            .expect("the default case loads");
+        let mut sim = Simulation::new(&case, 1).expect("the default case builds");
+        let dt_of = |sim: &Simulation| sim.fluid.as_ref().map(|f| f.flow.params.dt_s);
+        assert_eq!(dt_of(&sim), Some(50.0 * case.time.dem_dt_s));
+        sim.set_coupling_interval(20);
+        assert_eq!(sim.case.time.coupling_interval, 20);
+        assert_eq!(dt_of(&sim), Some(20.0 * case.time.dem_dt_s));
+    }
 
     /// Feeds `n` exchanges that take `one_s` one after the other and `beside_s` beside.
     fn feed(choice: &mut OverlapChoice, n: usize, one_s: f64, beside_s: f64) {
