@@ -97,7 +97,17 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
                 r.pairs,
                 r.settle_wall_s
             );
-            if best_ours.is_none_or(|(_, o)| r.us_per_step < o.us_per_step) {
+            if let Some(p) = &r.phases {
+                println!(
+                    "  by phase ({} more steps, clock on): {}",
+                    p.steps,
+                    p.summary()
+                );
+            }
+            if best_ours
+                .as_ref()
+                .is_none_or(|(_, o)| r.us_per_step < o.us_per_step)
+            {
                 best_ours = Some((t, r));
             }
         }

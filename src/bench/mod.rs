@@ -16,7 +16,8 @@ pub struct BenchArgs {
 #[derive(Debug, Subcommand)]
 pub enum BenchWhich {
     /// DEM: in.settle600 (600 spheres) and in.settle300duos (300 duos), µs per step in the
-    /// settled state, against LIGGGHTS serial and `mpirun -np 2` when available.
+    /// settled state, against LIGGGHTS serial and `mpirun -np 2` when available; then the
+    /// time by phase (kick-drift, neighbour list, contact forces, final kick).
     Dem(dem::DemBenchArgs),
     /// Single-phase fluid: the pipe36k case (water, 25.4 mm × 0.55 m pipe, inlet 0.137 m/s,
     /// 1000 steps of 5e-5 s), wall s per step against OpenFOAM's pisoFoam serial and

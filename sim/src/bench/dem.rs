@@ -6,6 +6,7 @@
 use crate::case::Shape;
 use crate::dem::clump::ClumpTemplate;
 use crate::dem::insert::{insert_random, InsertRegion};
+use crate::dem::step_timing::StepTimes;
 use crate::dem::walls::PipeWalls;
 use crate::dem::{DemParams, DemState};
 use nalgebra::Vector3;
@@ -31,7 +32,7 @@ pub struct SettleBench {
 }
 
 /// What a benchmark measured.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct BenchResult {
     /// Wall µs per step in the timed (dense) segment.
     pub us_per_step: f64,
@@ -45,6 +46,9 @@ pub struct BenchResult {
     pub pairs: usize,
     /// Wall seconds of the settling segment.
     pub settle_wall_s: f64,
+    /// Wall time per phase of the step, from a further tenth of the timed steps with the
+    /// phase clock on (kept out of `us_per_step`).
+    pub phases: Option<StepTimes>,
 }
 
 impl SettleBench {
@@ -133,16 +137,23 @@ impl SettleBench {
             dem.step();
         }
         let timed = t1.elapsed().as_secs_f64();
-        let z = &dem.spheres.pos;
-        let z_max_m = z.iter().map(|p| p.z).fold(f64::MIN, f64::max);
-        let z_mean_m = z.iter().map(|p| p.z).sum::<f64>() / z.len().max(1) as f64;
+        // Positions and heights are those of the timed segment's end.
+        let z: Vec<f64> = dem.spheres.pos.iter().map(|p| p.z).collect();
+        let pairs = dem.neighbors.len();
+        dem.time_phases(true);
+        for _ in 0..self.timed_steps.div_ceil(10) {
+            dem.step();
+        }
+        let z_max_m = z.iter().copied().fold(f64::MIN, f64::max);
+        let z_mean_m = z.iter().sum::<f64>() / z.len().max(1) as f64;
         BenchResult {
             us_per_step: timed * 1e6 / self.timed_steps.max(1) as f64,
             element_steps_per_s: (dem.body_count() as f64 * self.timed_steps as f64) / timed,
             z_max_m,
             z_mean_m,
-            pairs: dem.neighbors.len(),
+            pairs,
             settle_wall_s,
+            phases: dem.step_times.take(),
         }
     }
 }

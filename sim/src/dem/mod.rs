@@ -13,6 +13,7 @@ pub mod kick_lanes;
 pub mod neighbor;
 pub mod rotation;
 pub mod simd;
+pub mod step_timing;
 pub mod walls;
 
 use crate::team::SpinTeam;
@@ -23,6 +24,7 @@ use kick_lanes::{kick_drift_block, KickBlock, KickConstants};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
 use std::sync::{Arc, Mutex};
+use step_timing::{Lap, Phase, StepTimes};
 use walls::{PipeWalls, Wall, WALLS};
 
 /// Parameters of the DEM. `Default` is the paper's aluminium beads in the 25.4 mm pipe.
@@ -149,6 +151,9 @@ pub struct DemState {
     wall_force_sum: [Vector3<f64>; WALLS],
     #[serde(skip)]
     wall_force_steps: u64,
+    /// Wall time per phase of the steps since [`DemState::time_phases`] turned it on.
+    #[serde(skip)]
+    pub step_times: Option<StepTimes>,
 }
 
 impl DemState {
@@ -170,7 +175,13 @@ impl DemState {
             team: None,
             wall_force_sum: [Vector3::zeros(); WALLS],
             wall_force_steps: 0,
+            step_times: None,
         }
+    }
+
+    /// Starts (afresh) or stops timing the phases of each step ([`DemState::step_times`]).
+    pub fn time_phases(&mut self, on: bool) {
+        self.step_times = on.then(StepTimes::default);
     }
 
     /// Sets the worker thread count (a team of a different size is started when needed).
@@ -258,17 +269,25 @@ impl DemState {
     /// half kick.
     pub fn step(&mut self) {
         let dt = self.params.dt_s;
+        let mut lap = Lap::start(self.step_times.is_some());
         self.kick_drift(dt);
+        lap.done(&mut self.step_times, Phase::KickDrift);
         if self.neighbors.needs_rebuild(&self.spheres.pos) {
             self.rebuild_neighbors();
         }
+        lap.done(&mut self.step_times, Phase::Neighbors);
         self.compute_forces();
+        lap.done(&mut self.step_times, Phase::Forces);
         let walls = self.wall_forces_n();
         for (sum, f) in self.wall_force_sum.iter_mut().zip(walls) {
             *sum += f;
         }
         self.wall_force_steps += 1;
         self.finish_step(0.5 * dt);
+        lap.done(&mut self.step_times, Phase::FinalKick);
+        if let Some(t) = self.step_times.as_mut() {
+            t.steps += 1;
+        }
         self.steps += 1;
         // Step count × dt: no round-off drift over millions of steps. When 1/dt is an
         // integer (1e-6 s → 1e6), divide by it so output times print as 0.2, not 0.19999….
@@ -1094,6 +1113,50 @@ mod tests {
     use super::*;
     use crate::case::Shape;
     use rand::{RngExt, SeedableRng};
+
+    /// The phase clock changes nothing: a pile of spheres stepped with it on and off ends in
+    /// the same bits, and every step is counted.
+    #[test]
+    fn timing_the_phases_leaves_the_results_alone() {
+        let mut dem = DemState::new(DemParams::default());
+        let t = dem.add_template(ClumpTemplate::new(Shape::Sphere, 4.8e-3, 2760.0, 0.0));
+        for k in 0..12 {
+            let pos = Vector3::new(
+                0.005 * ((k % 3) as f64 - 1.0),
+                0.005 * ((k / 3 % 2) as f64),
+                0.003 + 0.005 * (k / 6) as f64,
+            );
+            dem.add_body(
+                t,
+                pos,
+                UnitQuaternion::identity(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+            );
+        }
+        dem.refresh();
+        let mut timed = dem.clone();
+        timed.time_phases(true);
+        for _ in 0..20_000 {
+            dem.step();
+            timed.step();
+        }
+        let bits = |d: &DemState| -> Vec<u64> {
+            d.spheres
+                .pos
+                .iter()
+                .flat_map(|p| [p.x, p.y, p.z].map(f64::to_bits))
+                .collect()
+        };
+        assert_eq!(bits(&dem), bits(&timed));
+        // 20 ms of fall from 3–8 mm: the lower layer is on the floor, in contact.
+        assert!(dem.spheres.pos.iter().all(|p| p.z.is_finite() && p.z > 0.0));
+        assert!(dem.spheres.pos.iter().any(|p| p.z < 2.41e-3));
+        let times = timed.step_times.expect("timing is on");
+        assert_eq!(times.steps, 20_000);
+        assert!(times.phase.iter().all(|d| !d.is_zero()), "{times:?}");
+        assert!(dem.step_times.is_none());
+    }
 
     /// A mixed bed (duos, lone spheres, straight trios, in an order that leaves partial
     /// lane blocks, one duo spinning too fast for the small-angle series) kicked and drifted
