@@ -120,6 +120,16 @@ pub fn run(args: &SimulateArgs) -> CliResult {
         "bed height {:.4} m, packing fraction {:.3} (N V_p / (A H)), bulk solids fraction {:.3}",
         summary.bed.height_m, summary.bed.packing_fraction, summary.bed.bulk_fraction
     );
+    let dem = &summary.dem_phases;
+    if dem.steps > 0 {
+        let dem_s: f64 = dem.phase.iter().map(|d| d.as_secs_f64()).sum();
+        println!(
+            "DEM steps {:.1} s of the wall time ({:.1} µs/step): {}",
+            dem_s,
+            dem_s * 1e6 / dem.steps as f64,
+            dem.summary()
+        );
+    }
     Ok(())
 }
 

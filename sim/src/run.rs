@@ -8,6 +8,7 @@ use crate::coupling::Coupling;
 use crate::dem::clump::ClumpTemplate;
 use crate::dem::contact::ContactMaterial;
 use crate::dem::insert::{insert_random, InsertRegion};
+use crate::dem::step_timing::StepTimes;
 use crate::dem::walls::PipeWalls;
 use crate::dem::{DemParams, DemState};
 use crate::output::RunWriter;
@@ -219,6 +220,8 @@ pub struct RunSummary {
     pub bed: BedMeasure,
     pub steps: u64,
     pub wall_s: f64,
+    /// Wall time of the DEM steps by phase over this call (on the DEM's thread).
+    pub dem_phases: StepTimes,
 }
 
 impl Simulation {
@@ -494,6 +497,8 @@ impl Simulation {
         let end_s = c.time.end_s;
         let mut last_ck = (done, self.dem.time_s);
         let mut bed = self.bed();
+        // The phase clock costs ≈ 0.1 µs of a 40–60 µs step and changes no result.
+        self.dem.time_phases(true);
         while done < total {
             // Outputs stay on the grid of multiples of `every`, also after a resume.
             let n = (every - done % every).min(total - done);
@@ -538,6 +543,7 @@ impl Simulation {
             bed,
             steps: done - first,
             wall_s: start.elapsed().as_secs_f64(),
+            dem_phases: self.dem.step_times.take().unwrap_or_default(),
         })
     }
 }

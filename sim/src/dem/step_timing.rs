@@ -37,7 +37,7 @@ impl Phase {
 }
 
 /// Wall time of each phase summed over `steps` steps.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepTimes {
     pub phase: [Duration; 4],
     pub steps: u64,
