@@ -122,7 +122,7 @@ pub fn run(args: &SimulateArgs) -> CliResult {
     );
     let dem = &summary.dem_phases;
     if dem.steps > 0 {
-        let dem_s: f64 = dem.phase.iter().map(|d| d.as_secs_f64()).sum();
+        let dem_s = dem.total_s();
         println!(
             "DEM steps {:.1} s of the wall time ({:.1} µs/step): {}",
             dem_s,

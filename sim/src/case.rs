@@ -202,6 +202,13 @@ pub struct Time {
     pub check_time_step: bool,
 }
 
+impl Time {
+    /// The fluid step (s): `coupling_interval` DEM steps.
+    pub fn fluid_dt_s(&self) -> f64 {
+        self.dem_dt_s * self.coupling_interval as f64
+    }
+}
+
 impl Default for Time {
     fn default() -> Self {
         Time {

@@ -167,7 +167,7 @@ impl Coupling {
         let params = FlowParams {
             density: case.fluid.density,
             nu_m2_s: case.fluid.viscosity / case.fluid.density,
-            dt_s: case.time.dem_dt_s * case.time.coupling_interval as f64,
+            dt_s: case.time.fluid_dt_s(),
             pressure_tolerance: case.cfd.pressure_tolerance,
             theta_min: 0.1,
         };

@@ -258,17 +258,16 @@ impl Simulation {
         })
     }
 
-    /// Inlet mean velocity at time `t_s` (see [`Case::inlet_velocity_m_s`]).
     /// Sets `time.coupling_interval` (DEM steps per fluid step) and the fluid step with it,
     /// from the next exchange on; the flow field carries over.
     pub fn set_coupling_interval(&mut self, steps: usize) {
-        let steps = steps.max(1);
-        self.case.time.coupling_interval = steps;
+        self.case.time.coupling_interval = steps.max(1);
         if let Some(fluid) = self.fluid.as_mut() {
-            fluid.flow.params.dt_s = self.case.time.dem_dt_s * steps as f64;
+            fluid.flow.params.dt_s = self.case.time.fluid_dt_s();
         }
     }
 
+    /// Inlet mean velocity at time `t_s` (see [`Case::inlet_velocity_m_s`]).
     pub fn inlet_velocity(&self, t_s: f64) -> f64 {
         self.case.inlet_velocity_m_s(t_s)
     }

@@ -137,15 +137,15 @@ impl SettleBench {
             dem.step();
         }
         let timed = t1.elapsed().as_secs_f64();
-        // Positions and heights are those of the timed segment's end.
-        let z: Vec<f64> = dem.spheres.pos.iter().map(|p| p.z).collect();
+        // Heights and pairs are those of the timed segment's end.
+        let z = &dem.spheres.pos;
+        let z_max_m = z.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+        let z_mean_m = z.iter().map(|p| p.z).sum::<f64>() / z.len().max(1) as f64;
         let pairs = dem.neighbors.len();
         dem.time_phases(true);
         for _ in 0..self.timed_steps.div_ceil(10) {
             dem.step();
         }
-        let z_max_m = z.iter().copied().fold(f64::MIN, f64::max);
-        let z_mean_m = z.iter().sum::<f64>() / z.len().max(1) as f64;
         BenchResult {
             us_per_step: timed * 1e6 / self.timed_steps.max(1) as f64,
             element_steps_per_s: (dem.body_count() as f64 * self.timed_steps as f64) / timed,

@@ -49,9 +49,14 @@ impl StepTimes {
         self.phase[phase as usize].as_secs_f64() * 1e6 / self.steps.max(1) as f64
     }
 
+    /// Wall time of all four phases (s).
+    pub fn total_s(&self) -> f64 {
+        self.phase.iter().map(Duration::as_secs_f64).sum()
+    }
+
     /// Share of each phase in the time of all four.
     pub fn fractions(&self) -> [f64; 4] {
-        let total: f64 = self.phase.iter().map(Duration::as_secs_f64).sum();
+        let total = self.total_s();
         self.phase.map(|d| {
             if total > 0.0 {
                 d.as_secs_f64() / total
