@@ -137,6 +137,43 @@ pub fn theta_diagram(
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The axes every spatio-temporal diagram shares: time (s) across, axial position in tube
+/// diameters from the inlet up, no grid.
+fn time_axial_chart<'a, DB: DrawingBackend + 'a>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    time_s: std::ops::Range<f64>,
+    axial_d: std::ops::Range<f64>,
+) -> Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(time_s, axial_d)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("time (s)")
+        .y_desc("axial position (D from the inlet)")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+    Ok(chart)
+}
+
 /// Draws one diagram with its colour bar into `area` (used for side-by-side figures).
 pub fn draw<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -152,21 +189,7 @@ where
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     area.fill(&WHITE).map_err(e)?;
     let (main, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
-    let mut chart = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(s.t0_s..s.t1_s, s.z0_d..s.z1_d)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("time (s)")
-        .y_desc("axial position (D from the inlet)")
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(e)?;
+    let mut chart = time_axial_chart(&main, title, s.t0_s..s.t1_s, s.z0_d..s.z1_d)?;
     let span = s.db_hi - s.db_lo;
     chart
         .draw_series(rows.iter().map(|r| {
@@ -279,21 +302,7 @@ where
         .copied()
         .unwrap_or(0.0)
         .max(0.1);
-    let mut chart = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(t0..t1.max(t0 + 1e-9), y0..y1.max(y0 + 1e-9))
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("time (s)")
-        .y_desc("axial position (D from the inlet)")
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(e)?;
+    let mut chart = time_axial_chart(&main, title, t0..t1.max(t0 + 1e-9), y0..y1.max(y0 + 1e-9))?;
     let half = 0.5 * field.bin_m;
     let bins = field
         .z_m
