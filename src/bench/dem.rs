@@ -121,7 +121,7 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
                 path.display()
             )));
         }
-        let mut best_ref: Option<(String, Reference)> = None;
+        let mut refs: Vec<(String, Reference)> = Vec::new();
         let mut runs = vec![("serial".to_string(), 1usize)];
         if have_mpi {
             runs.push(("mpirun -np 2".to_string(), 2));
@@ -138,17 +138,15 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
                         r.z_max_m.map_or("-".into(), |z| format!("{z:.4} m")),
                         r.z_mean_m.map_or("-".into(), |z| format!("{z:.4} m"))
                     );
-                    if best_ref
-                        .as_ref()
-                        .is_none_or(|(_, o)| r.us_per_step < o.us_per_step)
-                    {
-                        best_ref = Some((label, r));
-                    }
+                    refs.push((label, r));
                 }
                 Err(e) => println!("LIGGGHTS {label}: failed: {e}"),
             }
         }
-        if let (Some((t, ours)), Some((label, r))) = (best_ours, best_ref) {
+        let best_ref = refs
+            .iter()
+            .min_by(|a, b| a.1.us_per_step.total_cmp(&b.1.us_per_step));
+        if let (Some((t, ours)), Some((label, r))) = (&best_ours, best_ref) {
             let theirs = r.atoms as f64 / base.shape.spheres() as f64 / r.us_per_step * 1e6;
             println!(
                 "ratio: fluidbed ({t} threads) is {:.2}× faster per step and {:.2}× in {unit}-steps/s than LIGGGHTS ({label}; it placed {} {unit}s)",
@@ -156,16 +154,33 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
                 ours.element_steps_per_s / theirs,
                 r.atoms / base.shape.spheres().max(1)
             );
-            if let Some(z) = r.z_max_m {
-                println!(
-                    "settled top z_max: fluidbed {:.4} m vs LIGGGHTS {z:.4} m ({:+.1} %)",
-                    ours.z_max_m,
-                    100.0 * (ours.z_max_m / z - 1.0)
-                );
+        }
+        if let Some((_, ours)) = &best_ours {
+            for (label, r) in &refs {
+                println!("{}", settled_height_line(ours, label, r));
             }
         }
     }
     Ok(())
+}
+
+/// The settled bed against one LIGGGHTS run: the mean centre height (about half the bed's
+/// height, and a mean over all spheres: the measure the ± 2 % is meant for) and the highest
+/// centre, one sphere's place, which differs by ≈ 2 % between LIGGGHTS' own serial and
+/// `-np 2` runs of the same input (0.1333 / 0.1307 m on 2026-12-21).
+fn settled_height_line(ours: &BenchResult, label: &str, r: &Reference) -> String {
+    let rel = |a: f64, b: Option<f64>| {
+        b.map_or("-".to_string(), |b| {
+            format!("{:+.1} %", 100.0 * (a / b - 1.0))
+        })
+    };
+    format!(
+        "settled bed vs LIGGGHTS {label}: z_mean {:.4} m ({}), z_max {:.4} m ({}); target ± 2 % on the bed height",
+        ours.z_mean_m,
+        rel(ours.z_mean_m, r.z_mean_m),
+        ours.z_max_m,
+        rel(ours.z_max_m, r.z_max_m),
+    )
 }
 
 fn liggghts(input: &Path, np: usize, steps: u64, timed: u64) -> Result<Reference, String> {
@@ -267,5 +282,32 @@ mod tests {
         assert_eq!(r.z_max_m, Some(0.1333));
         assert_eq!(r.z_mean_m, Some(0.0670));
         assert_eq!(r.atoms, 600);
+    }
+
+    #[test]
+    fn the_settled_bed_is_compared_by_mean_and_top_height() {
+        let ours = BenchResult {
+            us_per_step: 60.0,
+            element_steps_per_s: 1e7,
+            z_max_m: 0.1337,
+            z_mean_m: 0.0668,
+            pairs: 1846,
+            settle_wall_s: 13.0,
+            phases: None,
+        };
+        let r = Reference {
+            us_per_step: 122.2,
+            atoms: 600,
+            z_max_m: Some(0.1307),
+            z_mean_m: Some(0.0658),
+        };
+        let line = settled_height_line(&ours, "mpirun -np 2", &r);
+        assert!(line.contains("z_mean 0.0668 m (+1.5 %)"), "{line}");
+        assert!(line.contains("z_max 0.1337 m (+2.3 %)"), "{line}");
+        let none = Reference {
+            z_mean_m: None,
+            ..r
+        };
+        assert!(settled_height_line(&ours, "serial", &none).contains("(-)"));
     }
 }
