@@ -5,6 +5,7 @@
 //!
 //! State is structure-of-arrays; [`DemState::step`] advances one time step.
 
+mod aos_lanes;
 pub mod clump;
 pub mod contact;
 pub mod contact_batch;
@@ -429,6 +430,12 @@ impl DemState {
     /// count), totals per body with gravity and the external force, then the second half
     /// kick by `h` and ω at the full step — in parallel over body ranges.
     fn finish_step(&mut self, h: f64) {
+        let kinds: Vec<BodyKind> = self.templates.iter().map(BodyKind::of).collect();
+        self.finish_step_as(h, &kinds);
+    }
+
+    /// [`Self::finish_step`] with each template's path given (tests force the general one).
+    fn finish_step_as(&mut self, h: f64, kinds: &[BodyKind]) {
         let threads = self.params.threads.max(1);
         let (body_bounds, sphere_bounds) =
             body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
@@ -485,7 +492,7 @@ impl DemState {
         let (templates, scratch, g) = (&self.templates, &self.scratch, self.params.gravity);
         let h_kick = h / self.params.added_mass_factor;
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.run(templates, scratch, g, h_kick)
+            c.run(templates, kinds, scratch, g, h_kick)
         });
     }
 
@@ -678,6 +685,20 @@ impl BodyChunk<'_> {
         dt: f64,
         h: f64,
     ) -> bool {
+        let c = KickConstants {
+            h_inv_mass: h * tpl.inv_mass,
+            h,
+            dt,
+            inv_inertia: [tpl.inv_inertia.x, tpl.inv_inertia.y, tpl.inv_inertia.z],
+            top: kind == BodyKind::AxialTop,
+        };
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k0) = self.lane_spheres(i, tpl.offsets.len()) {
+            if aos_lanes::available() {
+                // SAFETY: the CPU has AVX-512F (checked).
+                return unsafe { self.kick_drift_lanes_avx512(i, k0, tpl.offsets.len(), &c) };
+            }
+        }
         let mut blk = KickBlock::default();
         for l in 0..LANES {
             let b = i + l;
@@ -693,13 +714,6 @@ impl BodyChunk<'_> {
                 blk.quat[a][l] = e;
             }
         }
-        let c = KickConstants {
-            h_inv_mass: h * tpl.inv_mass,
-            h,
-            dt,
-            inv_inertia: [tpl.inv_inertia.x, tpl.inv_inertia.y, tpl.inv_inertia.z],
-            top: kind == BodyKind::AxialTop,
-        };
         if !kick_drift_block(&mut blk, &c) {
             return false;
         }
@@ -724,6 +738,73 @@ impl BodyChunk<'_> {
                 self.place_on_axis(spheres, x, v, w, lane(&blk.e3, l));
             }
         }
+        true
+    }
+
+    fn lane_spheres(&self, i: usize, per: usize) -> Option<usize> {
+        lane_spheres(self.first, self.s_first, self.arm.len(), i, per)
+    }
+
+    /// [`Self::kick_drift_lanes`] with the block moved in and out by AVX-512 transposes (the
+    /// same bits): bodies i..i + LANES, their spheres from chunk index `k0`, `per` each.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn kick_drift_lanes_avx512(
+        &mut self,
+        i: usize,
+        k0: usize,
+        per: usize,
+        c: &KickConstants,
+    ) -> bool {
+        use aos_lanes::{load3, load3_pairs, load_quat, store3, store3_pairs, store_quat};
+        let mut blk = KickBlock {
+            vel: load3(self.vel, i),
+            force: load3(self.force, i),
+            ang: load3(self.ang, i),
+            torque: load3(self.torque, i),
+            pos: load3(self.pos, i),
+            quat: load_quat(self.quat, i),
+            ..KickBlock::default()
+        };
+        if !kick_drift_block(&mut blk, c) {
+            return false;
+        }
+        store3(self.vel, i, &blk.vel);
+        store3(self.ang, i, &blk.ang);
+        store3(self.pos, i, &blk.pos);
+        store3(self.omega, i, &blk.omega);
+        store_quat(self.quat, i, &blk.quat);
+        if per == 1 {
+            // `place_lone`.
+            store3(self.arm, k0, &[[0.0; LANES]; 3]);
+            store3(self.spos, k0, &blk.pos);
+            store3(self.svel, k0, &blk.vel);
+            return true;
+        }
+        // `place_on_axis`: arm = z e3, x + arm, v + ω × arm, per sphere of each body.
+        let off = load3_pairs(self.offset, k0);
+        let mut arm = [[[0.0; LANES]; 3]; 2];
+        let (mut spos, mut svel) = (arm, arm);
+        for s in 0..2 {
+            for l in 0..LANES {
+                let z = off[s][2][l];
+                let a = [0, 1, 2].map(|d| blk.e3[d][l] * z);
+                let w = [0, 1, 2].map(|d| blk.omega[d][l]);
+                let cross = [
+                    w[1] * a[2] - w[2] * a[1],
+                    w[2] * a[0] - w[0] * a[2],
+                    w[0] * a[1] - w[1] * a[0],
+                ];
+                for d in 0..3 {
+                    arm[s][d][l] = a[d];
+                    spos[s][d][l] = blk.pos[d][l] + a[d];
+                    svel[s][d][l] = blk.vel[d][l] + cross[d];
+                }
+            }
+        }
+        store3_pairs(self.arm, k0, &arm);
+        store3_pairs(self.spos, k0, &spos);
+        store3_pairs(self.svel, k0, &svel);
         true
     }
 
@@ -851,9 +932,13 @@ struct FinishChunk<'a> {
 }
 
 impl FinishChunk<'_> {
+    /// Runs of eight bodies of one lone-sphere or duo template go through SIMD lanes moved in
+    /// and out by AVX-512 transposes where the CPU has them (the same bits), the rest body by
+    /// body.
     fn run(
         &mut self,
         templates: &[ClumpTemplate],
+        kinds: &[BodyKind],
         scratch: &[ForceScratch],
         g: Vector3<f64>,
         h: f64,
@@ -869,34 +954,150 @@ impl FinishChunk<'_> {
             self.sforce[k] = f;
             self.storque[k] = tq;
         }
-        for i in 0..self.force.len() {
-            let tpl = &templates[self.template[i] as usize];
-            let mut f = g * tpl.mass_kg;
-            let mut tq = Vector3::zeros();
-            for k in chunk_spheres(self.first, i, self.s_first, self.s_end) {
-                let fk = self.sforce[k] + self.ext[k];
-                f += fk;
-                tq += self.arm[k].cross(&fk) + self.storque[k];
-            }
-            self.force[i] = f;
-            self.torque[i] = tq;
-            let l = self.ang[i] + tq * h;
-            self.vel[i] += f * (h * tpl.inv_mass);
-            self.ang[i] = l;
-            self.omega[i] = match tpl.symmetry {
-                rotation::Symmetry::Spherical => l * tpl.inv_inertia.x,
-                rotation::Symmetry::SymmetricTop => rotation::omega_of_top(
-                    &rotation::body_z_axis(&self.quat[i]),
-                    &l,
-                    &tpl.inv_inertia,
-                ),
-                rotation::Symmetry::Asymmetric => {
-                    let rot = self.quat[i].to_rotation_matrix().into_inner();
-                    rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+        let n = self.force.len();
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = kinds;
+        let mut i = 0;
+        while i < n {
+            let t = self.template[i] as usize;
+            #[cfg(target_arch = "x86_64")]
+            if i + LANES <= n
+                && kinds[t] != BodyKind::General
+                && self.template[i..i + LANES].iter().all(|&u| u as usize == t)
+                && aos_lanes::available()
+            {
+                let per = templates[t].offsets.len();
+                if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per)
+                {
+                    // SAFETY: the CPU has AVX-512F (checked).
+                    unsafe { self.finish_lanes_avx512(i, k0, &templates[t], g, h) };
+                    i += LANES;
+                    continue;
                 }
-            };
+            }
+            self.finish_one(i, &templates[t], g, h);
+            i += 1;
         }
     }
+
+    /// Body i: its force and torque from its spheres', gravity, the second half kick, ω.
+    fn finish_one(&mut self, i: usize, tpl: &ClumpTemplate, g: Vector3<f64>, h: f64) {
+        let mut f = g * tpl.mass_kg;
+        let mut tq = Vector3::zeros();
+        for k in chunk_spheres(self.first, i, self.s_first, self.s_end) {
+            let fk = self.sforce[k] + self.ext[k];
+            f += fk;
+            tq += self.arm[k].cross(&fk) + self.storque[k];
+        }
+        self.force[i] = f;
+        self.torque[i] = tq;
+        let l = self.ang[i] + tq * h;
+        self.vel[i] += f * (h * tpl.inv_mass);
+        self.ang[i] = l;
+        self.omega[i] = match tpl.symmetry {
+            rotation::Symmetry::Spherical => l * tpl.inv_inertia.x,
+            rotation::Symmetry::SymmetricTop => {
+                rotation::omega_of_top(&rotation::body_z_axis(&self.quat[i]), &l, &tpl.inv_inertia)
+            }
+            rotation::Symmetry::Asymmetric => {
+                let rot = self.quat[i].to_rotation_matrix().into_inner();
+                rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
+            }
+        };
+    }
+
+    /// [`Self::finish_one`] for bodies i..i + LANES of template `tpl` (a lone sphere or a
+    /// symmetric top of two spheres on its axis), their spheres from chunk index `k0`: the same
+    /// operations in the same order, lane by lane.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn finish_lanes_avx512(
+        &mut self,
+        i: usize,
+        k0: usize,
+        tpl: &ClumpTemplate,
+        g: Vector3<f64>,
+        h: f64,
+    ) {
+        use aos_lanes::{load3, load3_pairs, load_quat, store3, Lanes};
+        let per = tpl.offsets.len();
+        let spheres = |v: &[Vector3<f64>]| -> [[Lanes; 3]; 2] {
+            if per == 1 {
+                [load3(v, k0), [[0.0; LANES]; 3]]
+            } else {
+                load3_pairs(v, k0)
+            }
+        };
+        let (sf, ext, arm, stq) = (
+            spheres(self.sforce),
+            spheres(self.ext),
+            spheres(self.arm),
+            spheres(self.storque),
+        );
+        let (vel, ang) = (load3(self.vel, i), load3(self.ang, i));
+        let top = tpl.symmetry == rotation::Symmetry::SymmetricTop;
+        let (hm, inv) = (h * tpl.inv_mass, tpl.inv_inertia);
+        // Every line below is one operation over the eight lanes.
+        #[inline(always)]
+        fn lanes(f: impl Fn(usize) -> f64) -> Lanes {
+            std::array::from_fn(f)
+        }
+        let mut f: [Lanes; 3] = std::array::from_fn(|d| [g[d] * tpl.mass_kg; LANES]);
+        let mut tq = [[0.0; LANES]; 3];
+        for s in 0..per {
+            let fk: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| sf[s][d][l] + ext[s][d][l]));
+            let a = &arm[s];
+            let cross = [
+                lanes(|l| a[1][l] * fk[2][l] - a[2][l] * fk[1][l]),
+                lanes(|l| a[2][l] * fk[0][l] - a[0][l] * fk[2][l]),
+                lanes(|l| a[0][l] * fk[1][l] - a[1][l] * fk[0][l]),
+            ];
+            for d in 0..3 {
+                f[d] = lanes(|l| f[d][l] + fk[d][l]);
+                tq[d] = lanes(|l| tq[d][l] + (cross[d][l] + stq[s][d][l]));
+            }
+        }
+        let am: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| ang[d][l] + tq[d][l] * h));
+        let v: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| vel[d][l] + f[d][l] * hm));
+        let w: [Lanes; 3] = if top {
+            // `rotation::body_z_axis`, then `rotation::omega_of_top`.
+            let [qw, qi, qj, qk] = load_quat(self.quat, i);
+            let e3 = [
+                lanes(|l| qw[l] * qj[l] * 2.0 + qi[l] * qk[l] * 2.0),
+                lanes(|l| qj[l] * qk[l] * 2.0 - qw[l] * qi[l] * 2.0),
+                lanes(|l| qw[l] * qw[l] - qi[l] * qi[l] - qj[l] * qj[l] + qk[l] * qk[l]),
+            ];
+            let k = lanes(|l| {
+                (am[0][l] * e3[0][l] + am[1][l] * e3[1][l] + am[2][l] * e3[2][l]) * (inv.z - inv.x)
+            });
+            std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x + e3[d][l] * k[l]))
+        } else {
+            std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x))
+        };
+        let out = [f, tq, v, am, w];
+        store3(self.force, i, &out[0]);
+        store3(self.torque, i, &out[1]);
+        store3(self.vel, i, &out[2]);
+        store3(self.ang, i, &out[3]);
+        store3(self.omega, i, &out[4]);
+    }
+}
+
+/// The chunk index of body i's first sphere when bodies i..i + LANES hold `per` (1 or 2)
+/// spheres each, one after another — the layout the transposes of [`aos_lanes`] read. `first`:
+/// the chunk's bodies' first spheres (global), `s_first`: the chunk's first sphere,
+/// `spheres`: the chunk's sphere count.
+fn lane_spheres(
+    first: &[u32],
+    s_first: usize,
+    spheres: usize,
+    i: usize,
+    per: usize,
+) -> Option<usize> {
+    let k0 = (*first.get(i)? as usize).checked_sub(s_first)?;
+    let laid_out =
+        (1..LANES).all(|l| first.get(i + l).map(|&f| f as usize) == Some(s_first + k0 + per * l));
+    (matches!(per, 1 | 2) && laid_out && k0 + per * LANES <= spheres).then_some(k0)
 }
 
 /// A chunk's indices of its body i's spheres, from the chunk's `first` sphere of each body
@@ -1158,6 +1359,60 @@ mod tests {
         assert!(dem.step_times.is_none());
     }
 
+    /// Duos and lone spheres poured onto the floor, stepped through the fast paths (SIMD
+    /// lanes, AVX-512 transposes where the CPU has them) and through the general paths for
+    /// the whole step (kick-drift and final kick): the same bits, with contact forces and
+    /// torques acting.
+    #[test]
+    fn fast_paths_step_a_pile_to_the_general_paths_bits() {
+        use crate::bench::dem::SettleBench;
+        for (shape, count) in [(Shape::Duo, 24), (Shape::Sphere, 60)] {
+            let bench = SettleBench {
+                shape,
+                count,
+                insert_top_m: 0.1,
+                ..SettleBench::spheres600()
+            };
+            let mut fast = bench.initial_state();
+            assert_eq!(fast.body_count(), count);
+            for v in &mut fast.bodies.vel {
+                v.z = -1.5;
+            }
+            fast.refresh();
+            let mut general = fast.clone();
+            let all_general = vec![BodyKind::General; fast.templates.len()];
+            let dt = fast.params.dt_s;
+            let kinds: Vec<BodyKind> = fast.templates.iter().map(BodyKind::of).collect();
+            for _ in 0..60_000 {
+                for (d, k) in [(&mut fast, &kinds), (&mut general, &all_general)] {
+                    d.kick_drift_as(dt, k);
+                    if d.neighbors.needs_rebuild(&d.spheres.pos) {
+                        d.rebuild_neighbors();
+                    }
+                    d.compute_forces();
+                    d.finish_step_as(0.5 * dt, k);
+                }
+            }
+            let bits = |v: &[Vector3<f64>]| -> Vec<[u64; 3]> {
+                v.iter()
+                    .map(|x| [x.x, x.y, x.z].map(f64::to_bits))
+                    .collect()
+            };
+            let (f, g) = (&fast.bodies, &general.bodies);
+            let touching = fast.spheres.force.iter().filter(|x| x.norm() > 0.0).count();
+            assert!(
+                touching > count / 2,
+                "{shape:?}: {touching} spheres in contact"
+            );
+            assert_eq!(bits(&f.force), bits(&g.force), "{shape:?}");
+            assert_eq!(bits(&f.torque), bits(&g.torque), "{shape:?}");
+            assert_eq!(bits(&f.vel), bits(&g.vel), "{shape:?}");
+            assert_eq!(bits(&f.ang_mom), bits(&g.ang_mom), "{shape:?}");
+            assert_eq!(bits(&f.omega), bits(&g.omega), "{shape:?}");
+            assert_eq!(bits(&f.pos), bits(&g.pos), "{shape:?}");
+        }
+    }
+
     /// A mixed bed (duos, lone spheres, straight trios, in an order that leaves partial
     /// lane blocks, one duo spinning too fast for the small-angle series) kicked and drifted
     /// by the fast paths and by the general rotation-matrix path: the same bits.
@@ -1173,8 +1428,8 @@ mod tests {
         for b in 0..60 {
             let kind = match b {
                 0..=20 => 0,
-                21..=23 => 1,
-                24..=40 => 2,
+                21..=31 => 1,
+                32..=40 => 2,
                 _ => b % 3,
             };
             let mut r = |s: f64| rng.random_range(-s..s);
@@ -1210,6 +1465,8 @@ mod tests {
         assert_eq!(bits(&dem.bodies.omega), bits(&general.bodies.omega));
         assert_eq!(bits(&dem.spheres.pos), bits(&general.spheres.pos));
         assert_eq!(bits(&dem.spheres.vel), bits(&general.spheres.vel));
+        // Equal values; the general path's R·0 may carry the sign of a zero.
+        assert_eq!(dem.spheres.arm, general.spheres.arm);
         let q = |d: &DemState| -> Vec<[u64; 4]> {
             d.bodies
                 .quat
