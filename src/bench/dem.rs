@@ -156,7 +156,11 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
             );
         }
         if let Some((_, ours)) = &best_ours {
-            for (label, r) in &refs {
+            // LIGGGHTS' multisphere runs print no heights.
+            for (label, r) in refs
+                .iter()
+                .filter(|(_, r)| r.z_mean_m.or(r.z_max_m).is_some())
+            {
                 println!("{}", settled_height_line(ours, label, r));
             }
         }

@@ -10,6 +10,13 @@ pub use avx512::*;
 /// Eight values, one per lane.
 pub type Lanes = [f64; 8];
 
+/// The lanes `f(0) … f(7)`: one operation over the eight lanes, written so the compiler
+/// emits it as one vector instruction.
+#[inline(always)]
+pub fn lanes(f: impl Fn(usize) -> f64) -> Lanes {
+    std::array::from_fn(f)
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::Lanes;

@@ -756,7 +756,9 @@ impl BodyChunk<'_> {
         per: usize,
         c: &KickConstants,
     ) -> bool {
-        use aos_lanes::{load3, load3_pairs, load_quat, store3, store3_pairs, store_quat};
+        use aos_lanes::{
+            lanes, load3, load3_pairs, load_quat, store3, store3_pairs, store_quat, Lanes,
+        };
         let mut blk = KickBlock {
             vel: load3(self.vel, i),
             force: load3(self.force, i),
@@ -783,24 +785,20 @@ impl BodyChunk<'_> {
         }
         // `place_on_axis`: arm = z e3, x + arm, v + ω × arm, per sphere of each body.
         let off = load3_pairs(self.offset, k0);
+        let (e3, w) = (&blk.e3, &blk.omega);
         let mut arm = [[[0.0; LANES]; 3]; 2];
         let (mut spos, mut svel) = (arm, arm);
         for s in 0..2 {
-            for l in 0..LANES {
-                let z = off[s][2][l];
-                let a = [0, 1, 2].map(|d| blk.e3[d][l] * z);
-                let w = [0, 1, 2].map(|d| blk.omega[d][l]);
-                let cross = [
-                    w[1] * a[2] - w[2] * a[1],
-                    w[2] * a[0] - w[0] * a[2],
-                    w[0] * a[1] - w[1] * a[0],
-                ];
-                for d in 0..3 {
-                    arm[s][d][l] = a[d];
-                    spos[s][d][l] = blk.pos[d][l] + a[d];
-                    svel[s][d][l] = blk.vel[d][l] + cross[d];
-                }
-            }
+            let z = &off[s][2];
+            let a: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| e3[d][l] * z[l]));
+            let cross = [
+                lanes(|l| w[1][l] * a[2][l] - w[2][l] * a[1][l]),
+                lanes(|l| w[2][l] * a[0][l] - w[0][l] * a[2][l]),
+                lanes(|l| w[0][l] * a[1][l] - w[1][l] * a[0][l]),
+            ];
+            spos[s] = std::array::from_fn(|d| lanes(|l| blk.pos[d][l] + a[d][l]));
+            svel[s] = std::array::from_fn(|d| lanes(|l| blk.vel[d][l] + cross[d][l]));
+            arm[s] = a;
         }
         store3_pairs(self.arm, k0, &arm);
         store3_pairs(self.spos, k0, &spos);
@@ -1019,7 +1017,7 @@ impl FinishChunk<'_> {
         g: Vector3<f64>,
         h: f64,
     ) {
-        use aos_lanes::{load3, load3_pairs, load_quat, store3, Lanes};
+        use aos_lanes::{lanes, load3, load3_pairs, load_quat, store3, Lanes};
         let per = tpl.offsets.len();
         let spheres = |v: &[Vector3<f64>]| -> [[Lanes; 3]; 2] {
             if per == 1 {
@@ -1038,10 +1036,6 @@ impl FinishChunk<'_> {
         let top = tpl.symmetry == rotation::Symmetry::SymmetricTop;
         let (hm, inv) = (h * tpl.inv_mass, tpl.inv_inertia);
         // Every line below is one operation over the eight lanes.
-        #[inline(always)]
-        fn lanes(f: impl Fn(usize) -> f64) -> Lanes {
-            std::array::from_fn(f)
-        }
         let mut f: [Lanes; 3] = std::array::from_fn(|d| [g[d] * tpl.mass_kg; LANES]);
         let mut tq = [[0.0; LANES]; 3];
         for s in 0..per {
