@@ -57,48 +57,46 @@ mod avx512 {
         unsafe { _mm512_loadu_pd(l.as_ptr()) }
     }
 
-    /// x, y, z of the 8 vectors in the 24 values a b c (x0 y0 z0 x1 …).
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn deinterleave3(a: __m512d, b: __m512d, c: __m512d) -> [__m512d; 3] {
-        let x = p(
-            p(a, [0, 3, 6, 9, 12, 15, 0, 0], b),
-            [0, 1, 2, 3, 4, 5, 10, 13],
-            c,
-        );
-        let y = p(
-            p(a, [1, 4, 7, 10, 13, 0, 0, 0], b),
-            [0, 1, 2, 3, 4, 8, 11, 14],
-            c,
-        );
-        let z = p(
-            p(a, [2, 5, 8, 11, 14, 0, 0, 0], b),
-            [0, 1, 2, 3, 4, 9, 12, 15],
-            c,
-        );
-        [x, y, z]
+    /// Permute tables of a 3-way transpose: output m = p(p(u, first[m], v), second[m], w).
+    struct Transpose3 {
+        first: [[i64; 8]; 3],
+        second: [[i64; 8]; 3],
     }
 
-    /// The inverse of [`deinterleave3`].
+    /// (a, b, c) = 24 values x0 y0 z0 x1 … → (x, y, z) lanes. (0 marks a lane the second
+    /// permute overwrites.)
+    const DEINTERLEAVE: Transpose3 = Transpose3 {
+        first: [
+            [0, 3, 6, 9, 12, 15, 0, 0],
+            [1, 4, 7, 10, 13, 0, 0, 0],
+            [2, 5, 8, 11, 14, 0, 0, 0],
+        ],
+        second: [
+            [0, 1, 2, 3, 4, 5, 10, 13],
+            [0, 1, 2, 3, 4, 8, 11, 14],
+            [0, 1, 2, 3, 4, 9, 12, 15],
+        ],
+    };
+
+    /// The inverse: (x, y, z) lanes → (a, b, c).
+    const INTERLEAVE: Transpose3 = Transpose3 {
+        first: [
+            [0, 8, 0, 1, 9, 0, 2, 10],
+            [0, 3, 11, 0, 4, 12, 0, 5],
+            [13, 0, 6, 14, 0, 7, 15, 0],
+        ],
+        second: [
+            [0, 1, 8, 3, 4, 9, 6, 7],
+            [10, 1, 2, 11, 4, 5, 12, 7],
+            [0, 13, 2, 3, 14, 5, 6, 15],
+        ],
+    };
+
     #[inline]
     #[target_feature(enable = "avx512f")]
-    fn interleave3(x: __m512d, y: __m512d, z: __m512d) -> [__m512d; 3] {
-        let a = p(
-            p(x, [0, 8, 0, 1, 9, 0, 2, 10], y),
-            [0, 1, 8, 3, 4, 9, 6, 7],
-            z,
-        );
-        let b = p(
-            p(x, [0, 3, 11, 0, 4, 12, 0, 5], y),
-            [10, 1, 2, 11, 4, 5, 12, 7],
-            z,
-        );
-        let c = p(
-            p(x, [13, 0, 6, 14, 0, 7, 15, 0], y),
-            [0, 13, 2, 3, 14, 5, 6, 15],
-            z,
-        );
-        [a, b, c]
+    fn transpose3(u: __m512d, v: __m512d, w: __m512d, t: &Transpose3) -> [__m512d; 3] {
+        let out = |m: usize| p(p(u, t.first[m], v), t.second[m], w);
+        [out(0), out(1), out(2)]
     }
 
     /// v[i..i + 8] as x, y, z lanes.
@@ -119,7 +117,7 @@ mod avx512 {
                 _mm512_loadu_pd(p.add(16)),
             )
         };
-        let [x, y, z] = deinterleave3(a, b, c);
+        let [x, y, z] = transpose3(a, b, c, &DEINTERLEAVE);
         [to_lanes(x), to_lanes(y), to_lanes(z)]
     }
 
@@ -132,7 +130,8 @@ mod avx512 {
     pub fn store3(v: &mut [Vector3<f64>], i: usize, l: &[Lanes; 3]) {
         let s = &mut v[i..i + 8];
         let p = s.as_mut_ptr() as *mut f64;
-        let [a, b, c] = interleave3(from_lanes(&l[0]), from_lanes(&l[1]), from_lanes(&l[2]));
+        let [x, y, z] = [0, 1, 2].map(|a| from_lanes(&l[a]));
+        let [a, b, c] = transpose3(x, y, z, &INTERLEAVE);
         // SAFETY: as in `load3`.
         unsafe {
             _mm512_storeu_pd(p, a);
