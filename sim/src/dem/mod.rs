@@ -271,7 +271,8 @@ impl DemState {
     pub fn step(&mut self) {
         let dt = self.params.dt_s;
         let mut lap = Lap::start(self.step_times.is_some());
-        self.kick_drift(dt);
+        let kinds = self.body_kinds();
+        self.kick_drift_as(dt, &kinds);
         lap.done(&mut self.step_times, Phase::KickDrift);
         if self.neighbors.needs_rebuild(&self.spheres.pos) {
             self.rebuild_neighbors();
@@ -284,7 +285,7 @@ impl DemState {
             *sum += f;
         }
         self.wall_force_steps += 1;
-        self.finish_step(0.5 * dt);
+        self.finish_step_as(0.5 * dt, &kinds);
         lap.done(&mut self.step_times, Phase::FinalKick);
         if let Some(t) = self.step_times.as_mut() {
             t.steps += 1;
@@ -357,8 +358,12 @@ impl DemState {
     /// velocities (with ω at the half step). Bodies are independent: with several threads,
     /// each takes a contiguous range of bodies and their spheres.
     fn kick_drift(&mut self, dt: f64) {
-        let kinds: Vec<BodyKind> = self.templates.iter().map(BodyKind::of).collect();
-        self.kick_drift_as(dt, &kinds);
+        self.kick_drift_as(dt, &self.body_kinds());
+    }
+
+    /// Each template's path through the kick-drift and the final kick.
+    fn body_kinds(&self) -> Vec<BodyKind> {
+        self.templates.iter().map(BodyKind::of).collect()
     }
 
     /// [`Self::kick_drift`] with each template's path given (tests force the general one).
@@ -430,8 +435,7 @@ impl DemState {
     /// count), totals per body with gravity and the external force, then the second half
     /// kick by `h` and ω at the full step — in parallel over body ranges.
     fn finish_step(&mut self, h: f64) {
-        let kinds: Vec<BodyKind> = self.templates.iter().map(BodyKind::of).collect();
-        self.finish_step_as(h, &kinds);
+        self.finish_step_as(h, &self.body_kinds());
     }
 
     /// [`Self::finish_step`] with each template's path given (tests force the general one).
@@ -660,9 +664,7 @@ impl BodyChunk<'_> {
         let mut i = 0;
         while i < n {
             let t = self.template[i] as usize;
-            let lanes = i + LANES <= n
-                && kinds[t] != BodyKind::General
-                && self.template[i..i + LANES].iter().all(|&u| u as usize == t);
+            let lanes = lane_block(self.template, kinds, i);
             if lanes && self.kick_drift_lanes(i, &templates[t], kinds[t], dt, h) {
                 i += LANES;
                 continue;
@@ -959,11 +961,7 @@ impl FinishChunk<'_> {
         while i < n {
             let t = self.template[i] as usize;
             #[cfg(target_arch = "x86_64")]
-            if i + LANES <= n
-                && kinds[t] != BodyKind::General
-                && self.template[i..i + LANES].iter().all(|&u| u as usize == t)
-                && aos_lanes::available()
-            {
+            if lane_block(self.template, kinds, i) && aos_lanes::available() {
                 let per = templates[t].offsets.len();
                 if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per)
                 {
@@ -1075,6 +1073,16 @@ impl FinishChunk<'_> {
         store3(self.ang, i, &out[3]);
         store3(self.omega, i, &out[4]);
     }
+}
+
+/// Whether bodies i..i + LANES all exist and share one template with a fast path (a lone
+/// sphere or an axial top), so they can go through the lanes together.
+fn lane_block(template: &[u16], kinds: &[BodyKind], i: usize) -> bool {
+    let Some(block) = template.get(i..i + LANES) else {
+        return false;
+    };
+    let t = block[0];
+    kinds[t as usize] != BodyKind::General && block.iter().all(|&u| u == t)
 }
 
 /// The chunk index of body i's first sphere when bodies i..i + LANES hold `per` (1 or 2)
@@ -1376,7 +1384,7 @@ mod tests {
             let mut general = fast.clone();
             let all_general = vec![BodyKind::General; fast.templates.len()];
             let dt = fast.params.dt_s;
-            let kinds: Vec<BodyKind> = fast.templates.iter().map(BodyKind::of).collect();
+            let kinds = fast.body_kinds();
             for _ in 0..60_000 {
                 for (d, k) in [(&mut fast, &kinds), (&mut general, &all_general)] {
                     d.kick_drift_as(dt, k);
