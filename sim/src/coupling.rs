@@ -140,7 +140,7 @@ impl FluidStep<'_> {
 struct CellReadings {
     /// Per cell (valid at the cells of `cells` only).
     at: Vec<CellReading>,
-    /// The cells read, each once.
+    /// The cells read, each once, in grid order.
     cells: Vec<u32>,
     /// Whether a cell is in `cells`.
     listed: Vec<bool>,
@@ -339,11 +339,12 @@ impl Coupling {
                 FluidSampling::Centre => &centre,
             };
             for &c in seen {
-                if !std::mem::replace(&mut r.listed[c as usize], true) {
-                    r.cells.push(c);
-                }
+                r.listed[c as usize] = true;
             }
         }
+        // In grid order: the cells' neighbours are then read from memory in order.
+        r.cells
+            .extend((0..ncell as u32).filter(|&c| r.listed[c as usize]));
         let accelerations = self.added_mass != 0.0 || self.viscous_force;
         let now = if accelerations {
             self.flow.cell_velocities()

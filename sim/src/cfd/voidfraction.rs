@@ -66,10 +66,21 @@ impl VoidFraction {
                 .fluid_index(ci, cj, ck)
                 .or_else(|| nearest_fluid_cell(grid, p));
             self.centre.push(own.map_or(0, |c| c as u32));
-            let reach = (rs / dx).ceil() as i64 + 1;
-            for k in ck - reach..=ck + reach {
-                for j in cj - reach..=cj + reach {
-                    for i in ci - reach..=ci + reach {
+            // The cells whose centres ((i + ½) dx along each axis) may lie within rs, rounded
+            // outward (the distance test below decides), and the sphere's own cell.
+            let span = |centre: f64| {
+                let lo = ((centre - rs) / dx - 0.5).floor() as i64;
+                let hi = ((centre + rs) / dx - 0.5).ceil() as i64;
+                (lo, hi)
+            };
+            let ((i_lo, i_hi), (j_lo, j_hi), (k_lo, k_hi)) = (
+                span(p.x + grid.radius_m),
+                span(p.y + grid.radius_m),
+                span(p.z),
+            );
+            for k in k_lo.min(ck)..=k_hi.max(ck) {
+                for j in j_lo.min(cj)..=j_hi.max(cj) {
+                    for i in i_lo.min(ci)..=i_hi.max(ci) {
                         let Some(c) = grid.fluid_index(i, j, k) else {
                             continue;
                         };
@@ -173,6 +184,38 @@ mod tests {
                 "{s}: {off:?}"
             );
             assert!(!inside || vf.cells_of(s).contains(&c));
+        }
+    }
+
+    /// Each sphere is spread on exactly the cells whose centres lie within r p^(1/3) of its
+    /// centre (plus its own cell), in grid order: the narrowed search finds what a search of
+    /// every cell of the grid finds.
+    #[test]
+    fn spread_cells_are_those_within_the_spreading_radius() {
+        for (across, porosity) in [(13, 5.0), (17, 2.0), (17, 5.0), (9, 2.0)] {
+            let grid = PipeGrid::new(0.0254, 0.03, across);
+            let model = BigParticle {
+                porosity,
+                ..BigParticle::default()
+            };
+            let (pos, radius): (Vec<_>, Vec<_>) = (0..200)
+                .map(|s| {
+                    let a = s as f64 * 2.399;
+                    let rho = 0.0103 * ((s % 11) as f64 / 10.0);
+                    let z = 0.004 + 0.022 * ((s * 37 % 200) as f64 / 200.0);
+                    (Vector3::new(rho * a.cos(), rho * a.sin(), z), 0.0024)
+                })
+                .unzip();
+            let mut vf = VoidFraction::default();
+            vf.compute(&grid, &model, &pos, &radius);
+            let rs = 0.0024 * porosity.cbrt();
+            for (s, p) in pos.iter().enumerate() {
+                let own = vf.centre_of(s);
+                let expected: Vec<u32> = (0..grid.len() as u32)
+                    .filter(|&c| dist2(grid.centre(c as usize), p) < rs * rs || c == own)
+                    .collect();
+                assert_eq!(vf.cells_of(s), &expected[..], "{across} across, sphere {s}");
+            }
         }
     }
 }
