@@ -86,10 +86,21 @@ struct StepWork {
     wall_ghost: Vec<[f64; 4]>,
     /// Superficial velocity through the + faces ([`Flow::face_flux`]) of the current field.
     flux: Vec<[f64; 3]>,
+    /// Whether each cell is [`Flow::is_interior`]: fixed with the grid.
+    interior: Vec<bool>,
     /// The predictor's new face velocities.
     u: Vec<f64>,
     v: Vec<f64>,
     w: Vec<f64>,
+}
+
+/// The constants of one [`Flow::step`].
+#[derive(Debug, Clone, Copy)]
+struct StepConsts {
+    dt: f64,
+    nu: f64,
+    inv_dx: f64,
+    inv_dx2: f64,
 }
 
 impl Flow {
@@ -185,14 +196,6 @@ impl Flow {
             _ => &self.w,
         };
         self.face(&self.eps, c, axis) * vel[c]
-    }
-
-    #[inline]
-    fn face_us(&self, c: usize, axis: usize) -> f64 {
-        match self.nb[c][2 * axis + 1] {
-            NONE => self.us[c][axis],
-            x => 0.5 * (self.us[c][axis] + self.us[x as usize][axis]),
-        }
     }
 
     /// Interstitial fluid velocity at the centre of cell c (mean of its two faces per axis).
@@ -340,96 +343,27 @@ impl Flow {
         for buf in [&mut work.u, &mut work.v, &mut work.w] {
             buf.resize(n, 0.0);
         }
-        let flux = &work.flux;
+        if work.interior.len() != n {
+            work.interior = (0..n).map(|c| self.is_interior(c)).collect();
+        }
+        let mut out = [&mut work.u, &mut work.v, &mut work.w].map(std::mem::take);
+        let consts = StepConsts {
+            dt,
+            nu,
+            inv_dx,
+            inv_dx2,
+        };
         for c in 0..n {
-            let nbc = self.nb[c];
-            // --- axial velocity at the +z face of c.
-            let wc = self.w[c];
-            let w_below = if nbc[4] == NONE {
-                self.w_inlet
+            let faces = if work.interior[c] {
+                self.predict_faces::<true>(c, &work, &consts)
             } else {
-                self.w[nbc[4] as usize]
+                self.predict_faces::<false>(c, &work, &consts)
             };
-            let w_above = if nbc[5] == NONE {
-                wc
-            } else {
-                self.w[nbc[5] as usize]
-            };
-            let mut lap = (w_above - 2.0 * wc + w_below) * inv_dx2;
-            for (&nd, &ghost) in nbc[..4].iter().zip(&work.wall_ghost[c]) {
-                let wn = if nd == NONE {
-                    wc * ghost // linear through 0 at the wall
-                } else {
-                    self.w[nd as usize]
-                };
-                lap += (wn - wc) * inv_dx2;
-            }
-            // Advection in the conservative upwind form of the volume-averaged equations,
-            // ε (u·∇)w = ∇·(ε u w) − w ∇·(ε u), on the w cell (from the centre of c to the
-            // centre of the cell above): its face fluxes are the means of the two cells'
-            // ε-weighted face fluxes, so they balance exactly where the projection made
-            // ∇·(ε u) = 0, and the inflowing side's w is carried. The interstitial form
-            // w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y does not conserve momentum where ε varies (bed
-            // top, plug edges): there it put ≈ 10 % of the bed's weight into the pressure
-            // drop.
-            let (e, drag) = (work.eps_face[c][2], work.drag_face[c][2]);
-            let above = (nbc[5] != NONE).then_some(nbc[5] as usize);
-            let f_below = if nbc[4] == NONE {
-                self.w_inlet
-            } else {
-                flux[nbc[4] as usize][2]
-            };
-            let mean = |here: f64, up: Option<f64>| up.map_or(here, |u| 0.5 * (here + u));
-            let f_here = flux[c][2];
-            let flux_bottom = 0.5 * (f_below + f_here);
-            let flux_top = mean(f_here, above.map(|a| flux[a][2]));
-            let mut inflow =
-                flux_bottom.max(0.0) * (wc - w_below) + flux_top.min(0.0) * (w_above - wc);
-            for axis in 0..2 {
-                let f = |x: usize| flux[x][axis];
-                let side = |x: u32| (x != NONE).then_some(x as usize);
-                // + side: the +faces of c and of the cell above.
-                let plus = mean(f(c), above.map(f));
-                if let Some(nb) = side(nbc[2 * axis + 1]) {
-                    inflow += plus.min(0.0) * (self.w[nb] - wc);
-                }
-                // − side: the +faces of the − neighbours of c and of the cell above.
-                if let Some(nb) = side(nbc[2 * axis]) {
-                    let up = above.and_then(|a| side(self.nb[a][2 * axis]));
-                    let minus = mean(f(nb), up.map(f));
-                    inflow += minus.max(0.0) * (wc - self.w[nb]);
-                }
-            }
-            let advection = inflow * inv_dx / e;
-            work.w[c] =
-                (wc + dt * (nu * lap - advection) + drag * self.face_us(c, 2)) / (1.0 + drag);
-            // --- transverse velocities at the +x and +y faces (0 on wall faces).
-            for (vel, out, d, axis) in [
-                (&self.u, &mut work.u, 1usize, 0usize),
-                (&self.v, &mut work.v, 3, 1),
-            ] {
-                if nbc[d] == NONE {
-                    out[c] = 0.0;
-                    continue;
-                }
-                let vc = vel[c];
-                let mut lap = 0.0;
-                for (dd, &nd) in nbc.iter().enumerate() {
-                    let vn = match nd {
-                        NONE if dd == 4 => 0.0, // inlet: no transverse flow
-                        NONE if dd == 5 => vc,  // outlet: zero gradient
-                        NONE => -vc,            // staircase wall at the face
-                        x => vel[x as usize],
-                    };
-                    lap += (vn - vc) * inv_dx2;
-                }
-                let wbar = 0.5 * (wc + self.w[nbc[d] as usize]);
-                let dvdz = self.upwind_diff(vel, c, 4, wbar, vc) * inv_dx;
-                let drag = work.drag_face[c][axis];
-                out[c] = (vc + dt * (nu * lap - wbar * dvdz) + drag * self.face_us(c, axis))
-                    / (1.0 + drag);
+            for (o, f) in out.iter_mut().zip(faces) {
+                o[c] = f;
             }
         }
+        [work.u, work.v, work.w] = out;
         std::mem::swap(&mut self.u, &mut work.u);
         std::mem::swap(&mut self.v, &mut work.v);
         std::mem::swap(&mut self.w, &mut work.w);
@@ -464,6 +398,108 @@ impl Flow {
         stats
     }
 
+    /// Whether cell c and the cell above it have every neighbour the predictor reads: then
+    /// [`Flow::predict_faces`] runs without a boundary test.
+    fn is_interior(&self, c: usize) -> bool {
+        let nbc = self.nb[c];
+        nbc.iter().all(|&d| d != NONE) && {
+            let above = self.nb[nbc[5] as usize];
+            above[0] != NONE && above[2] != NONE
+        }
+    }
+
+    /// The predictor's new velocities at the +x, +y and +z faces of cell c (0 on wall
+    /// faces). With `INTERIOR` (c is [`Flow::is_interior`]) every neighbour test folds away;
+    /// the arithmetic is the same, in the same order, either way.
+    #[inline(always)]
+    fn predict_faces<const INTERIOR: bool>(
+        &self,
+        c: usize,
+        work: &StepWork,
+        k: &StepConsts,
+    ) -> [f64; 3] {
+        let StepConsts {
+            dt,
+            nu,
+            inv_dx,
+            inv_dx2,
+        } = *k;
+        let flux = &work.flux;
+        let nbc = self.nb[c];
+        // The neighbour across face slot `d` of a cell's list, if any.
+        let side = |x: u32| (INTERIOR || x != NONE).then_some(x as usize);
+        let face_us = |axis: usize| match side(nbc[2 * axis + 1]) {
+            None => self.us[c][axis],
+            Some(x) => 0.5 * (self.us[c][axis] + self.us[x][axis]),
+        };
+        // --- axial velocity at the +z face of c.
+        let wc = self.w[c];
+        let w_below = side(nbc[4]).map_or(self.w_inlet, |x| self.w[x]);
+        let w_above = side(nbc[5]).map_or(wc, |x| self.w[x]);
+        let mut lap = (w_above - 2.0 * wc + w_below) * inv_dx2;
+        for (&nd, &ghost) in nbc[..4].iter().zip(&work.wall_ghost[c]) {
+            // Linear through 0 at the wall.
+            let wn = side(nd).map_or(wc * ghost, |x| self.w[x]);
+            lap += (wn - wc) * inv_dx2;
+        }
+        // Advection in the conservative upwind form of the volume-averaged equations,
+        // ε (u·∇)w = ∇·(ε u w) − w ∇·(ε u), on the w cell (from the centre of c to the
+        // centre of the cell above): its face fluxes are the means of the two cells'
+        // ε-weighted face fluxes, so they balance exactly where the projection made
+        // ∇·(ε u) = 0, and the inflowing side's w is carried. The interstitial form
+        // w ∂w/∂z + ū ∂w/∂x + v̄ ∂w/∂y does not conserve momentum where ε varies (bed
+        // top, plug edges): there it put ≈ 10 % of the bed's weight into the pressure
+        // drop.
+        let (e, drag) = (work.eps_face[c][2], work.drag_face[c][2]);
+        let above = side(nbc[5]);
+        let f_below = side(nbc[4]).map_or(self.w_inlet, |x| flux[x][2]);
+        let mean = |here: f64, up: Option<f64>| up.map_or(here, |u| 0.5 * (here + u));
+        let f_here = flux[c][2];
+        let flux_bottom = 0.5 * (f_below + f_here);
+        let flux_top = mean(f_here, above.map(|a| flux[a][2]));
+        let mut inflow = flux_bottom.max(0.0) * (wc - w_below) + flux_top.min(0.0) * (w_above - wc);
+        for axis in 0..2 {
+            let f = |x: usize| flux[x][axis];
+            // + side: the +faces of c and of the cell above.
+            let plus = mean(f(c), above.map(f));
+            if let Some(nb) = side(nbc[2 * axis + 1]) {
+                inflow += plus.min(0.0) * (self.w[nb] - wc);
+            }
+            // − side: the +faces of the − neighbours of c and of the cell above.
+            if let Some(nb) = side(nbc[2 * axis]) {
+                let up = above.and_then(|a| side(self.nb[a][2 * axis]));
+                let minus = mean(f(nb), up.map(f));
+                inflow += minus.max(0.0) * (wc - self.w[nb]);
+            }
+        }
+        let advection = inflow * inv_dx / e;
+        let w_new = (wc + dt * (nu * lap - advection) + drag * face_us(2)) / (1.0 + drag);
+        // --- transverse velocities at the +x and +y faces (0 on wall faces).
+        let [u_new, v_new] = [(&self.u, 1usize, 0usize), (&self.v, 3, 1)].map(|(vel, d, axis)| {
+            let Some(across) = side(nbc[d]) else {
+                return 0.0;
+            };
+            let vc = vel[c];
+            let mut lap = 0.0;
+            for (dd, &nd) in nbc.iter().enumerate() {
+                let vn = match side(nd) {
+                    None if dd == 4 => 0.0, // inlet: no transverse flow
+                    None if dd == 5 => vc,  // outlet: zero gradient
+                    None => -vc,            // staircase wall at the face
+                    Some(x) => vel[x],
+                };
+                lap += (vn - vc) * inv_dx2;
+            }
+            let wbar = 0.5 * (wc + self.w[across]);
+            // First-order upwind ∂v/∂z for the advecting wbar (0 beyond the inlet/outlet).
+            let get = |d: usize| side(nbc[d]).map_or(0.0, |x| vel[x]);
+            let dvdz = (if wbar > 0.0 { vc - get(4) } else { get(5) - vc }) * inv_dx;
+            let drag = work.drag_face[c][axis];
+            (vc + dt * (nu * lap - wbar * dvdz) + drag * face_us(axis)) / (1.0 + drag)
+        });
+        [u_new, v_new, w_new]
+    }
+
     /// ∇·(ε u) of cell c (1/s).
     pub fn divergence(&self, c: usize) -> f64 {
         self.divergence_with(c, |x, axis| self.face_flux(x, axis))
@@ -481,20 +517,6 @@ impl Flow {
         };
         // Summed in this order (x, y, z) so results stay bit-for-bit those of earlier runs.
         (flux(c, 0) - inflow(0) + flux(c, 1) - inflow(1) + flux(c, 2) - inflow(2)) / self.grid.dx_m
-    }
-
-    /// Upwind difference of `field` at c along the direction pair starting at `minus`
-    /// (0: x, 2: y, 4: z), for advecting velocity `a`; wall neighbours count as 0.
-    fn upwind_diff(&self, field: &[f64], c: usize, minus: usize, a: f64, fc: f64) -> f64 {
-        let get = |d: usize| match self.nb[c][d] {
-            NONE => 0.0,
-            x => field[x as usize],
-        };
-        if a > 0.0 {
-            fc - get(minus)
-        } else {
-            get(minus + 1) - fc
-        }
     }
 }
 
