@@ -51,22 +51,86 @@ const PLUS_X: usize = 3;
 /// A 7-point symmetric operator on the cells of a masked Cartesian grid, numbered
 /// lexicographically (x fastest, then y, then z): (A x)_c = diag_c x_c − Σ_f a_f x_nb(f).
 /// So the + neighbours of a cell come after it, and its ±x neighbours are c ± 1.
+///
+/// Each face's coefficient is stored once, in the cell below it (`up`); a − face's is its
+/// neighbour's + one. A missing + neighbour is the cell itself, a missing − neighbour the
+/// last cell, which has no + neighbour: either way the coefficient read is 0, which keeps
+/// the sweeps free of branches. The sweeps stream half the coefficients they did with both
+/// sides stored (the pressure solve waits on memory). Checkpoints keep the two-sided form
+/// ([`StoredStencil`]).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(from = "StoredStencil", into = "StoredStencil")]
 struct Stencil {
-    /// Neighbour across each face slot; the cell itself where there is none (its coefficient
-    /// is then 0), which keeps the sweeps free of branches.
+    /// Neighbour across each face slot (see above for missing ones).
     nb: Vec<[u32; 6]>,
-    /// a_f ≥ 0 of each face slot (the same value in the two cells of a face).
+    /// a_f ≥ 0 of the +x, +y, +z faces of each cell (0 where there is none).
+    up: Vec<[f64; 3]>,
+    diag: Vec<f64>,
+    inv_diag: Vec<f64>,
+}
+
+/// [`Stencil`] as checkpoints hold it (format 5): every cell's six face slots, a missing
+/// neighbour being the cell itself with coefficient 0.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct StoredStencil {
+    nb: Vec<[u32; 6]>,
     coef: Vec<[f64; 6]>,
     diag: Vec<f64>,
     inv_diag: Vec<f64>,
+}
+
+impl From<Stencil> for StoredStencil {
+    fn from(s: Stencil) -> Self {
+        let mut nb = s.nb.clone();
+        let mut coef = Vec::with_capacity(nb.len());
+        for (c, slots) in nb.iter_mut().enumerate() {
+            coef.push(s.coefs(c));
+            for f in DOWN {
+                if !s.has_down(c, f) {
+                    slots[f] = c as u32;
+                }
+            }
+        }
+        StoredStencil {
+            nb,
+            coef,
+            diag: s.diag,
+            inv_diag: s.inv_diag,
+        }
+    }
+}
+
+impl From<StoredStencil> for Stencil {
+    fn from(s: StoredStencil) -> Self {
+        let last = s.nb.len().saturating_sub(1) as u32;
+        let nb =
+            s.nb.iter()
+                .enumerate()
+                .map(|(c, slots)| {
+                    let mut slots = *slots;
+                    for f in DOWN {
+                        if slots[f] as usize == c {
+                            slots[f] = last;
+                        }
+                    }
+                    slots
+                })
+                .collect();
+        Stencil {
+            nb,
+            up: s.coef.iter().map(|a| [a[3], a[4], a[5]]).collect(),
+            diag: s.diag,
+            inv_diag: s.inv_diag,
+        }
+    }
 }
 
 impl Stencil {
     /// The neighbour lists of `n` cells whose +x, +y, +z neighbours are `up(c)` (NONE where
     /// none), with every coefficient 0: [`Stencil::refill`] gives the values.
     fn topology(n: usize, up: impl Fn(usize) -> [u32; 3]) -> Self {
-        let mut nb: Vec<[u32; 6]> = (0..n as u32).map(|c| [c; 6]).collect();
+        let last = n.saturating_sub(1) as u32;
+        let mut nb: Vec<[u32; 6]> = (0..n as u32).map(|c| [last, last, last, c, c, c]).collect();
         for c in 0..n {
             for (axis, u) in up(c).into_iter().enumerate() {
                 if u == NONE {
@@ -83,10 +147,30 @@ impl Stencil {
         }
         Stencil {
             nb,
-            coef: vec![[0.0; 6]; n],
+            up: vec![[0.0; 3]; n],
             diag: vec![0.0; n],
             inv_diag: vec![0.0; n],
         }
+    }
+
+    /// Whether cell c has a − neighbour along axis `f` (0, 1, 2).
+    fn has_down(&self, c: usize, f: usize) -> bool {
+        self.nb[self.nb[c][f] as usize][UP.start + f] as usize == c
+    }
+
+    /// The coefficients of c's six face slots (0 where there is no face).
+    #[inline(always)]
+    fn coefs(&self, c: usize) -> [f64; 6] {
+        let nb = &self.nb[c];
+        let up = &self.up[c];
+        [
+            self.up[nb[0] as usize][0],
+            self.up[nb[1] as usize][1],
+            self.up[nb[2] as usize][2],
+            up[0],
+            up[1],
+            up[2],
+        ]
     }
 
     /// Sets the coefficients on this topology: the + face coefficients `up(c)` (used only
@@ -100,8 +184,7 @@ impl Stencil {
                 if u == c {
                     continue;
                 }
-                self.coef[c][UP.start + axis] = a;
-                self.coef[u][DOWN.start + axis] = a;
+                self.up[c][axis] = a;
                 self.diag[c] += a;
                 self.diag[u] += a;
             }
@@ -117,7 +200,8 @@ impl Stencil {
 
     /// y = A x.
     fn apply(&self, x: &[f64], y: &mut [f64]) {
-        for (c, ((yc, nb), a)) in y.iter_mut().zip(&self.nb).zip(&self.coef).enumerate() {
+        for (c, (yc, nb)) in y.iter_mut().zip(&self.nb).enumerate() {
+            let a = self.coefs(c);
             let mut s = self.diag[c] * x[c];
             for f in 0..6 {
                 s -= a[f] * x[nb[f] as usize];
@@ -140,7 +224,7 @@ impl Stencil {
         // The −x neighbour is the previous cell: kept in a register, off the memory path.
         let mut prev = 0.0;
         for c in 0..x.len() {
-            let (nb, a) = (&self.nb[c], &self.coef[c]);
+            let (nb, a) = (&self.nb[c], &self.coefs(c));
             let s = b[c] + a[1] * x[nb[1] as usize] + a[2] * x[nb[2] as usize];
             let xc = (s + a[MINUS_X] * prev) * self.inv_diag[c];
             x[c] = xc;
@@ -155,7 +239,7 @@ impl Stencil {
     fn backward_sweep(&self, b: &[f64], x: &mut [f64]) {
         let mut next = 0.0; // the +x neighbour, swept just before
         for c in (0..x.len()).rev() {
-            let (nb, a) = (&self.nb[c], &self.coef[c]);
+            let (nb, a) = (&self.nb[c], &self.coefs(c));
             let s = b[c] + self.gather_but_plus_x(nb, a, x);
             let xc = (s + a[PLUS_X] * next) * self.inv_diag[c];
             x[c] = xc;
@@ -171,7 +255,7 @@ impl Stencil {
         let mut next = 0.0;
         let mut bx = 0.0;
         for c in (0..x.len()).rev() {
-            let (nb, a) = (&self.nb[c], &self.coef[c]);
+            let (nb, a) = (&self.nb[c], &self.coefs(c));
             let s = b[c] + self.gather_but_plus_x(nb, a, x);
             let xc = (s + a[PLUS_X] * next) * self.inv_diag[c];
             let change = xc - x[c];
@@ -230,7 +314,7 @@ impl Stencil {
         for c in 0..self.len() {
             let ac = aggregate[c] as usize;
             coarse_dirichlet[ac] += dirichlet[c];
-            let faces = self.nb[c][UP].iter().zip(&self.coef[c][UP]);
+            let faces = self.nb[c][UP].iter().zip(&self.up[c]);
             for (sum, (&nb, &a)) in coef[ac].iter_mut().zip(faces) {
                 if aggregate[nb as usize] as usize != ac {
                     *sum += a;
@@ -473,7 +557,7 @@ impl BandCholesky {
             for f in UP {
                 let u = op.nb[c][f] as usize;
                 if u != c {
-                    l[at(u, c)] = -op.coef[c][f];
+                    l[at(u, c)] = -op.up[c][f - UP.start];
                 }
             }
         }
