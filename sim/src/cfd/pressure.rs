@@ -935,6 +935,42 @@ mod tests {
         assert!(err < 1e-8 * scale, "max error {err:e} of {scale:e}");
     }
 
+    /// Checkpoints hold every level in the two-sided form: a missing neighbour is the cell
+    /// itself with coefficient 0, every face's coefficient in both its cells. Writing and
+    /// reading an operator back changes nothing: the same bytes again, the same solve bit for
+    /// bit.
+    #[test]
+    fn checkpoint_form_is_two_sided_and_round_trips() {
+        let (_, op) = random_operator(0.04, 9, 11);
+        let stencils = std::iter::once(&op.fine).chain(op.multigrid.levels.iter().map(|l| &l.op));
+        for st in stencils {
+            let stored = StoredStencil::from(st.clone());
+            for c in 0..st.len() {
+                for f in 0..6 {
+                    let nb = stored.nb[c][f] as usize;
+                    if nb == c {
+                        assert_eq!(stored.coef[c][f], 0.0, "cell {c} slot {f}");
+                    } else {
+                        // The same face seen from the other cell.
+                        let back = (f + 3) % 6;
+                        assert_eq!(stored.nb[nb][back] as usize, c);
+                        assert_eq!(stored.coef[nb][back], stored.coef[c][f]);
+                        assert!(stored.coef[c][f] > 0.0);
+                    }
+                }
+            }
+        }
+        let bytes = bincode::serialize(&op).unwrap();
+        let back: PressureOperator = bincode::deserialize(&bytes).unwrap();
+        assert_eq!(bincode::serialize(&back).unwrap(), bytes);
+        let b = uniform(op.len(), -1.0, 1.0, 12);
+        let (mut p1, mut p2) = (vec![0.0; op.len()], vec![0.0; op.len()]);
+        let s1 = op.solve(&b, &mut p1, 1e-9, 500);
+        let s2 = back.solve(&b, &mut p2, 1e-9, 500);
+        assert_eq!(s1, s2);
+        assert!(p1.iter().zip(&p2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
     #[test]
     fn coarse_operator_is_the_galerkin_product() {
         // 6 across, 0.1 m: 768 cells, one coarse level. R A Rᵀ formed densely from the fine
