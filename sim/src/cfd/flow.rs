@@ -524,16 +524,22 @@ impl Flow {
 mod tests {
     use super::*;
 
+    /// Water-like parameters with kinematic viscosity `nu_m2_s`, step `dt_s` and a tight
+    /// pressure tolerance.
+    fn water(nu_m2_s: f64, dt_s: f64) -> FlowParams {
+        FlowParams {
+            density: 1000.0,
+            nu_m2_s,
+            dt_s,
+            pressure_tolerance: 1e-10,
+            theta_min: 0.1,
+        }
+    }
+
     #[test]
     fn projection_leaves_a_divergence_free_field() {
         let grid = PipeGrid::new(0.0254, 0.05, 9);
-        let params = FlowParams {
-            density: 1000.0,
-            nu_m2_s: 1e-4,
-            dt_s: 1e-3,
-            pressure_tolerance: 1e-10,
-            theta_min: 0.1,
-        };
+        let params = water(1e-4, 1e-3);
         let mut f = Flow::new(grid, params);
         f.set_inlet_mean_velocity(0.05);
         for _ in 0..5 {
@@ -551,19 +557,59 @@ mod tests {
         }
     }
 
+    /// The predictor's two instantiations agree bit for bit on every interior cell, with
+    /// particles (drag, ε < 1, particle velocity) and a flow whose fluxes change sign: the
+    /// interior one only drops tests that cannot fail there.
+    #[test]
+    fn interior_predictor_gives_the_general_ones_bits() {
+        let grid = PipeGrid::new(0.0254, 0.04, 13);
+        let params = water(1e-6, 5e-4);
+        let mut f = Flow::new(grid, params);
+        let n = f.grid.len();
+        let wave = |c: usize, k: usize| ((c * 7919 + k * 104_729) % 1000) as f64 / 1000.0 - 0.5;
+        let eps = (0..n).map(|c| 0.4 + 0.6 * (wave(c, 1) + 0.5)).collect();
+        let ksl = (0..n).map(|c| 50.0 * (wave(c, 2) + 0.5)).collect();
+        let us = (0..n)
+            .map(|c| [wave(c, 3), wave(c, 4), 0.2 * wave(c, 5)])
+            .collect();
+        f.set_particles(eps, ksl, us);
+        f.set_inlet_mean_velocity(0.1);
+        // One step fills the work arrays that stay with the grid.
+        f.step();
+        for c in 0..n {
+            f.u[c] = 0.05 * wave(c, 6);
+            f.v[c] = 0.05 * wave(c, 7);
+            f.w[c] = 0.1 + 0.2 * wave(c, 8);
+        }
+        let mut work = std::mem::take(&mut f.work);
+        f.fill_fluxes(&mut work);
+        let consts = StepConsts {
+            dt: 5e-4,
+            nu: 1e-6,
+            inv_dx: 1.0 / f.grid.dx_m,
+            inv_dx2: 1.0 / (f.grid.dx_m * f.grid.dx_m),
+        };
+        let mut interior = 0;
+        for c in (0..n).filter(|&c| f.is_interior(c)) {
+            interior += 1;
+            let fast = f.predict_faces::<true>(c, &work, &consts);
+            let general = f.predict_faces::<false>(c, &work, &consts);
+            assert_eq!(
+                fast.map(f64::to_bits),
+                general.map(f64::to_bits),
+                "cell {c}"
+            );
+        }
+        assert!(interior > n / 2, "{interior} of {n}");
+    }
+
     #[test]
     fn laplacian_and_advection_are_exact_on_quadratic_fields_away_from_the_wall() {
         // u = (0.3 z, 0, w) with Poiseuille w = 2U(1 − r²/R²): ∇²w = −8U/R²; central
         // differences are exact for quadratics, so cells whose six neighbours are all fluid
         // must match to round-off (1e-9).
         let grid = PipeGrid::new(0.0254, 0.03, 11);
-        let params = FlowParams {
-            density: 1000.0,
-            nu_m2_s: 1e-6,
-            dt_s: 1e-3,
-            pressure_tolerance: 1e-10,
-            theta_min: 0.1,
-        };
+        let params = water(1e-6, 1e-3);
         let f = Flow::new(grid, params);
         let (u, r) = (0.1, f.grid.radius_m);
         let uc: Vec<[f64; 3]> = (0..f.grid.len())
