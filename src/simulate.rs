@@ -130,6 +130,9 @@ pub fn run(args: &SimulateArgs) -> CliResult {
             dem.summary()
         );
     }
+    if summary.exchanges.exchanges > 0 {
+        println!("fluid: {}", summary.exchanges.summary());
+    }
     Ok(())
 }
 

@@ -17,8 +17,9 @@ fn small_case(dir: &Path) -> std::path::PathBuf {
     case
 }
 
-fn simulate(case: &Path, out: &Path, threads: &str) {
-    let st = fluidbed()
+/// Runs `simulate` and returns what it printed.
+fn simulate(case: &Path, out: &Path, threads: &str) -> String {
+    let run = fluidbed()
         .args([
             "simulate",
             case.to_str().unwrap(),
@@ -28,9 +29,10 @@ fn simulate(case: &Path, out: &Path, threads: &str) {
             threads,
             "--quiet",
         ])
-        .status()
+        .output()
         .unwrap();
-    assert!(st.success());
+    assert!(run.status.success());
+    String::from_utf8_lossy(&run.stdout).into_owned()
 }
 
 #[test]
@@ -38,7 +40,11 @@ fn dry_run_writes_the_run_directory_and_paraview_reads_it() {
     let tmp = tempfile::tempdir().unwrap();
     let case = small_case(tmp.path());
     let run = tmp.path().join("run");
-    simulate(&case, &run, "1");
+    let printed = simulate(&case, &run, "1");
+    assert!(
+        printed.contains("DEM steps ") && !printed.contains("fluid: "),
+        "{printed}"
+    );
     for f in [
         "elements.csv",
         "spheres.csv",
@@ -140,7 +146,12 @@ fn wet_run_writes_the_fluid_fields_for_paraview() {
     )
     .unwrap();
     let run = tmp.path().join("run");
-    simulate(&case, &run, "1");
+    let printed = simulate(&case, &run, "1");
+    // The timing breakdown of the exchanges: 0.1 s of 1 µs DEM steps, one exchange every 50.
+    assert!(
+        printed.contains("fluid: 2000 exchanges, per exchange: forces from the flow "),
+        "{printed}"
+    );
     let files = pvd_files(&run.join("fluid.pvd"));
     assert_eq!(files.len(), 3, "{files:?}");
     let cells = 7 * 7 * 14;

@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod coupling;
 pub mod dem;
 pub mod drag;
+pub mod exchange_timing;
 pub mod output;
 pub mod paper;
 pub mod run;

@@ -11,6 +11,7 @@ use crate::dem::insert::{insert_random, InsertRegion};
 use crate::dem::step_timing::StepTimes;
 use crate::dem::walls::PipeWalls;
 use crate::dem::{DemParams, DemState};
+use crate::exchange_timing::ExchangeTimes;
 use crate::output::RunWriter;
 use nalgebra::Vector3;
 use std::fmt;
@@ -146,6 +147,9 @@ pub struct Simulation {
     fluid_thread: bool,
     #[serde(skip)]
     overlap: OverlapChoice,
+    /// The exchanges' parts timed since the start of this call (not checkpointed).
+    #[serde(skip)]
+    exchange_times: ExchangeTimes,
 }
 
 /// Whether the fluid step runs beside the DEM, chosen by timing both ways: it pays where the
@@ -222,6 +226,8 @@ pub struct RunSummary {
     pub wall_s: f64,
     /// Wall time of the DEM steps by phase over this call (on the DEM's thread).
     pub dem_phases: StepTimes,
+    /// Wall time of the fluid exchanges' parts over this call (none without fluid).
+    pub exchanges: ExchangeTimes,
 }
 
 impl Simulation {
@@ -255,6 +261,7 @@ impl Simulation {
             fluid,
             fluid_thread,
             overlap: OverlapChoice::default(),
+            exchange_times: ExchangeTimes::default(),
         })
     }
 
@@ -314,11 +321,13 @@ impl Simulation {
             let beside = self.fluid_thread && self.overlap.beside();
             let start = Instant::now();
             let input = fluid.forces_from_flow(&mut self.dem, u_in);
+            let forces_s = start.elapsed().as_secs_f64();
             // Beside a running fluid step, the DEM's thread also spreads the spheres for the
             // next exchange when its steps end there.
             let (fluid_step, held, ahead) = fluid.fluid_step(input, beside && chunk == every);
             let dem = &mut self.dem;
             let dem_steps = move || {
+                let t = Instant::now();
                 for k in 0..chunk {
                     if k > 0 {
                         held.apply(dem);
@@ -328,22 +337,36 @@ impl Simulation {
                 if let Some(ahead) = ahead {
                     ahead.spread(dem);
                 }
+                t.elapsed().as_secs_f64()
             };
-            if beside {
-                std::thread::scope(|scope| {
-                    let fluid = scope.spawn(move || fluid_step.run());
-                    dem_steps();
-                    if let Err(panic) = fluid.join() {
-                        std::panic::resume_unwind(panic);
-                    }
-                });
-            } else {
+            let timed_fluid_step = move || {
+                let t = Instant::now();
                 fluid_step.run();
-                dem_steps();
-            }
+                t.elapsed().as_secs_f64()
+            };
+            let (fluid_s, dem_s) = if beside {
+                std::thread::scope(|scope| {
+                    let fluid = scope.spawn(timed_fluid_step);
+                    let dem_s = dem_steps();
+                    match fluid.join() {
+                        Ok(fluid_s) => (fluid_s, dem_s),
+                        Err(panic) => std::panic::resume_unwind(panic),
+                    }
+                })
+            } else {
+                (timed_fluid_step(), dem_steps())
+            };
+            let wall_s = start.elapsed().as_secs_f64();
             if self.fluid_thread && chunk == every {
-                self.overlap.record(beside, start.elapsed().as_secs_f64());
+                self.overlap.record(beside, wall_s);
             }
+            let t = &mut self.exchange_times;
+            t.exchanges += 1;
+            t.beside += u64::from(beside);
+            t.forces_from_flow_s += forces_s;
+            t.fluid_step_s += fluid_s;
+            t.dem_steps_s += dem_s;
+            t.wall_s += wall_s;
             left -= chunk;
         }
     }
@@ -543,6 +566,7 @@ impl Simulation {
             steps: done - first,
             wall_s: start.elapsed().as_secs_f64(),
             dem_phases: self.dem.step_times.take().unwrap_or_default(),
+            exchanges: std::mem::take(&mut self.exchange_times),
         })
     }
 }
