@@ -174,6 +174,22 @@ where
     Ok(chart)
 }
 
+/// A drawing area in pixels.
+type Area<DB> = DrawingArea<DB, plotters::coord::Shift>;
+
+/// Width of a diagram's colour-bar strip (px).
+const COLOUR_BAR_PX: u32 = 110;
+
+/// `area` cleared to white and split into the diagram (left) and its colour-bar strip
+/// ([`colour_bar`], right).
+fn diagram_and_bar<DB: DrawingBackend>(area: &Area<DB>) -> Result<(Area<DB>, Area<DB>), String>
+where
+    DB::ErrorType: 'static,
+{
+    area.fill(&WHITE).map_err(|x| x.to_string())?;
+    Ok(area.split_horizontally(area.dim_in_pixel().0.saturating_sub(COLOUR_BAR_PX)))
+}
+
 /// Draws one diagram with its colour bar into `area` (used for side-by-side figures).
 pub fn draw<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -187,8 +203,7 @@ where
     DB::ErrorType: 'static,
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    area.fill(&WHITE).map_err(e)?;
-    let (main, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
+    let (main, bar) = diagram_and_bar(area)?;
     let mut chart = time_axial_chart(&main, title, s.t0_s..s.t1_s, s.z0_d..s.z1_d)?;
     let span = s.db_hi - s.db_lo;
     chart
@@ -279,8 +294,7 @@ where
     DB::ErrorType: 'static,
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    area.fill(&WHITE).map_err(e)?;
-    let (main, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
+    let (main, bar) = diagram_and_bar(area)?;
     let t = &field.times_s;
     let dt = frame_interval(t.iter().copied());
     let (t0, t1) = match (t.first(), t.last()) {
