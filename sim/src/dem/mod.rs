@@ -695,7 +695,13 @@ impl BodyChunk<'_> {
             top: kind == BodyKind::AxialTop,
         };
         #[cfg(target_arch = "x86_64")]
-        if let Some(k0) = self.lane_spheres(i, tpl.offsets.len()) {
+        if let Some(k0) = lane_spheres(
+            self.first,
+            self.s_first,
+            self.arm.len(),
+            i,
+            tpl.offsets.len(),
+        ) {
             if aos_lanes::available() {
                 // SAFETY: the CPU has AVX-512F (checked).
                 return unsafe { self.kick_drift_lanes_avx512(i, k0, tpl.offsets.len(), &c) };
@@ -741,10 +747,6 @@ impl BodyChunk<'_> {
             }
         }
         true
-    }
-
-    fn lane_spheres(&self, i: usize, per: usize) -> Option<usize> {
-        lane_spheres(self.first, self.s_first, self.arm.len(), i, per)
     }
 
     /// [`Self::kick_drift_lanes`] with the block moved in and out by AVX-512 transposes (the
