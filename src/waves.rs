@@ -281,6 +281,12 @@ fn summary_toml(
         c.c_down_m_s,
         "no full falling leg of the top",
     );
+    opt(
+        &mut t,
+        "top_swing_m",
+        c.swing_m,
+        "no full rising leg of the top",
+    );
     let _ = writeln!(t, "rises = {}\nfalls = {}", c.rises, c.falls);
     opt(&mut t, "lambda_m", s.lambda_m, "no plugs");
     opt(

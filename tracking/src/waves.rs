@@ -6,15 +6,17 @@
 //! - H(t): [`crate::phi_field::bed_height_m`] per frame (the simulator's definition, so bed.csv agrees).
 //! - c_up, c_down: H(t) is lightly smoothed ([`smooth_series`]), cut into rising and falling
 //!   legs between turning points found with a hysteresis of `min_swing_m` ([`top_celerities`]);
-//!   c_up = Σ rise / Σ rising time over the rising legs, c_down likewise (negative, as Table 3).
+//!   c_up = Σ rise / Σ rising time over the rising legs, c_down likewise (negative, as Table 3);
+//!   the top's swing = Σ rise / number of rising legs.
 //!   Why: the mean of the frame-to-frame derivative counts every jitter of one frame as a rise
 //!   and a fall, so it grows with frame noise; the height gained over a whole leg does not, and
 //!   for H = H0 + A sin 2πft it is exactly 2A per half period, c = ±4Af.
 //! - Plugs: dense runs of φ inside the bed (bins below H(t)) bounded by dilute gaps
 //!   ([`detect_plugs`]); edges where φ crosses the threshold, interpolated between bin centres.
 //!   λ = mean plug length over all detections.
-//! - Top frequency: peak of the periodogram of the detrended, Hann-windowed H(t)
-//!   ([`top_frequency_hz`]), a direct DFT on a fine frequency grid with parabolic refinement.
+//! - Top frequency: peak of the periodogram of the top's rate dH/dt (the detrended,
+//!   Hann-windowed H(t)'s power × f², [`top_frequency_hz`]), a direct DFT on a fine frequency
+//!   grid with parabolic refinement: the rises and falls as plugs pass, not the slow drift.
 
 use crate::phi_field::PhiField;
 use std::f64::consts::PI;
@@ -97,6 +99,10 @@ pub struct Celerities {
     pub c_up_m_s: Option<f64>,
     /// Mean downward celerity over the falling legs (m/s, < 0); None without a full falling leg.
     pub c_down_m_s: Option<f64>,
+    /// Mean height gained per rising leg, the top's swing (m, > 0); None without a full
+    /// rising leg. With the celerities it gives the period of a plug passage:
+    /// swing/c_up + swing/|c_down|.
+    pub swing_m: Option<f64>,
     /// Number of full rising legs.
     pub rises: usize,
     /// Number of full falling legs.
@@ -243,6 +249,7 @@ pub fn top_celerities(
     Celerities {
         c_up_m_s: (rises > 0).then(|| up / up_t),
         c_down_m_s: (falls > 0).then(|| down / down_t),
+        swing_m: (rises > 0).then(|| up / rises as f64),
         rises,
         falls,
     }
@@ -540,6 +547,9 @@ mod tests {
         let down = s.celerities.c_down_m_s.unwrap();
         assert!((up / c - 1.0).abs() < 0.05, "c_up {up} vs {c}");
         assert!((down / -c - 1.0).abs() < 0.05, "c_down {down} vs {}", -c);
+        // Each rising leg gains 2A (within 5 %).
+        let swing = s.celerities.swing_m.unwrap();
+        assert!((swing / (2.0 * amp) - 1.0).abs() < 0.05, "swing {swing}");
         assert!(
             s.celerities.rises >= 25 && s.celerities.falls >= 25,
             "{:?}",
