@@ -429,7 +429,7 @@ pub fn run(a: &WavesArgs) -> CliResult {
         v.map_or("–".to_string(), |x| format!("{:.3}{unit}", x * k))
     };
     println!(
-        "{}: {} frames {}–{} s; H = {:.1} mm ({:.2} D), c_up = {}, c_down = {}, λ = {} ({} plugs), top at {}; phi.csv height.csv plugs.csv waves.toml phi.png",
+        "{}: {} frames {}–{} s; H = {:.1} mm ({:.2} D), c_up = {}, c_down = {}, top swing {}, λ = {} ({} plugs), top at {}; phi.csv height.csv plugs.csv waves.toml phi.png",
         a.out.display(),
         field.frames(),
         field.times_s.first().copied().unwrap_or(0.0),
@@ -438,6 +438,7 @@ pub fn run(a: &WavesArgs) -> CliResult {
         summary.mean_height_m / d_pipe,
         show(summary.celerities.c_up_m_s, 1.0, " m/s"),
         show(summary.celerities.c_down_m_s, 1.0, " m/s"),
+        show(summary.celerities.swing_m, 1.0 / d_pipe, " D"),
         show(summary.lambda_m, 1.0 / d_pipe, " D"),
         summary.plugs.len(),
         show(summary.top_frequency_hz, 1.0, " Hz"),

@@ -87,7 +87,7 @@ fn waves_of_an_oscillating_bed() {
     }
     let t = std::fs::read_to_string(out.join("waves.toml")).unwrap();
     // The column's φ is uniform up to H(t), so H (half the bulk φ) follows it: mean H within
-    // 1 % of H0, c_up = −c_down = 4Af within 5 %, f within 2 %.
+    // 1 % of H0, c_up = −c_down = 4Af within 5 %, f within 2 %, the swing 2A within 5 %.
     let h = toml_value(&t, "H_m").unwrap();
     assert!((h / 0.1 - 1.0).abs() < 0.01, "H {h}\n{t}");
     assert!((toml_value(&t, "H_over_D").unwrap() - h / 0.0254).abs() < 1e-9);
@@ -98,6 +98,9 @@ fn waves_of_an_oscillating_bed() {
     assert!((down / -c - 1.0).abs() < 0.05, "c_down {down}");
     let fr = toml_value(&t, "top_frequency_hz").unwrap();
     assert!((fr / 1.5 - 1.0).abs() < 0.02, "f {fr}");
+    // Each rising leg gains 2A (within 5 %).
+    let swing = toml_value(&t, "top_swing_m").unwrap();
+    assert!((swing / (2.0 * 0.02) - 1.0).abs() < 0.05, "swing {swing}");
     // Table 1 has no bed of 140 single spheres: no U_if, so no normalised celerities.
     assert!(
         t.contains("U_m_s = 0.137") && !t.contains("c_up_over_U_if"),
