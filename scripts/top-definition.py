@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """How the top's celerities depend on what "the top of the bed" is.
 
-    python3 scripts/top_definition.py RUN FROM_S WAVES_DIR
+    python3 scripts/top-definition.py RUN FROM_S WAVES_DIR
 
 RUN is a simulation run directory (reads spheres.csv, or spheres.csv.part of a run still
 writing), FROM_S the first time analysed (s), WAVES_DIR the output of `fluidbed waves RUN`
