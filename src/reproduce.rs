@@ -15,6 +15,7 @@ use fluidbed_sim::case::Case;
 use fluidbed_sim::case_file::load_case;
 use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_sim::paper;
+use fluidbed_tracking::fluidization::{richardson_zaki_of_steady_beds, RichardsonZaki};
 use fluidbed_tracking::h_lambda::{draw_h_lambda, CasePoint};
 use fluidbed_tracking::report::{Report, Table};
 use serde::{Deserialize, Serialize};
@@ -414,7 +415,10 @@ impl TableRow {
 /// The paper's tables as printed and in report.html: (table id, title).
 const TABLES: [(&str, &str); 3] = [
     ("1", "Table 1 — settled beds (paper: experiment)"),
-    ("3", "Table 3 — fluidized beds"),
+    (
+        "3",
+        "Table 3 — fluidized beds (RZ: Richardson–Zaki U = U_t ε^n through each bed's mean heights; standard n = 2.39)",
+    ),
     (
         "4",
         "Table 4 — density variations (paper values only in Fig. 9)",
@@ -448,21 +452,8 @@ pub fn table_rows(metrics: &[CaseMetrics]) -> Vec<TableRow> {
             p1.map(|r| r.h_if_m),
         );
         row("1", &m.name, "phi0", m.phi0, None, p1.map(|r| r.phi0));
-        if al && m.name.contains("_u") && !m.name.contains("_rho") {
-            // Table 3 row of the same bed at the nearest U/U_if (the paper rounds to 0.1).
-            let pick = |source: &str| {
-                m.u_over_uif.and_then(|x| {
-                    t3.iter()
-                        .filter(|r| r.source == source && r.shape == m.shape && r.n == m.n)
-                        .min_by(|a, b| {
-                            (a.u_over_uif - x)
-                                .abs()
-                                .total_cmp(&(b.u_over_uif - x).abs())
-                        })
-                        .filter(|r| (r.u_over_uif - x).abs() < 0.11)
-                        .cloned()
-                })
-            };
+        if in_table3(m) {
+            let pick = |source: &str| table3_row(&t3, m, source).cloned();
             let (num, exp) = (pick("num"), pick("exp"));
             let q = |f: fn(&paper::Table3Row) -> f64| (num.as_ref().map(f), exp.as_ref().map(f));
             let (n, e) = q(|r| r.u_over_uif);
@@ -479,6 +470,111 @@ pub fn table_rows(metrics: &[CaseMetrics]) -> Vec<TableRow> {
             // Table 4 lists the cases; the paper gives their values only as Fig. 9 points.
             row("4", &m.name, "H/h_if", m.h_over_hif, None, None);
             row("4", &m.name, "lambda/D", m.lambda_over_d, None, None);
+        }
+    }
+    rows.extend(richardson_zaki_rows(metrics, &t3));
+    rows
+}
+
+/// Whether a case is one of Table 3's: the paper's aluminium elements at one of its velocities.
+fn in_table3(m: &CaseMetrics) -> bool {
+    (m.rho_p_over_rho_f - 2.76).abs() < 0.01 && m.name.contains("_u") && !m.name.contains("_rho")
+}
+
+/// The Table 3 row (`source` "num" or "exp") of the same bed at the nearest U/U_if (the
+/// paper rounds to 0.1).
+fn table3_row<'a>(
+    t3: &'a [paper::Table3Row],
+    m: &CaseMetrics,
+    source: &str,
+) -> Option<&'a paper::Table3Row> {
+    let x = m.u_over_uif?;
+    t3.iter()
+        .filter(|r| r.source == source && r.shape == m.shape && r.n == m.n)
+        .min_by(|a, b| {
+            (a.u_over_uif - x)
+                .abs()
+                .total_cmp(&(b.u_over_uif - x).abs())
+        })
+        .filter(|r| (r.u_over_uif - x).abs() < 0.11)
+}
+
+/// A bed counts as expanded in the Richardson–Zaki fit when its mean height is at least
+/// this multiple of its settled one (a wedged bed's velocity says nothing of the law).
+const RZ_MIN_EXPANSION: f64 = 1.15;
+
+/// Per bed run at two or more of Table 3's velocities: the Richardson–Zaki exponent n of
+/// U = U_t ε^n through the mean bed heights (ε = 1 − N V_p / (A H), with N V_p / A = φ0 h_if
+/// of the settled bed), ours beside the same fit through the paper's Num and Exp heights at
+/// the same velocities. The standard value for Re_t > 500 is 2.39 (issue 3).
+fn richardson_zaki_rows(metrics: &[CaseMetrics], t3: &[paper::Table3Row]) -> Vec<TableRow> {
+    let mut beds: Vec<(&str, usize)> = metrics
+        .iter()
+        .filter(|m| in_table3(m))
+        .map(|m| (m.shape.as_str(), m.n))
+        .collect();
+    beds.sort();
+    beds.dedup();
+    let mut rows = Vec::new();
+    for (shape, n) in beds {
+        let expanded: Vec<&CaseMetrics> = metrics
+            .iter()
+            .filter(|m| in_table3(m) && m.shape == shape && m.n == n)
+            .filter(|m| m.h_over_hif.is_some_and(|x| x >= RZ_MIN_EXPANSION))
+            .collect();
+        // Solid volume per pipe area (m) and D (m), from our settled and fluidized beds.
+        let Some((solid_m, d_pipe)) = expanded.iter().find_map(|m| {
+            let solid = m.phi0? * m.h_if_m?;
+            Some((solid, m.h_m? / m.h_over_d?))
+        }) else {
+            continue;
+        };
+        let eps = |h: f64| 1.0 - solid_m / h;
+        let fit = |pts: Vec<(f64, f64)>| {
+            (pts.len() == expanded.len())
+                .then(|| richardson_zaki_of_steady_beds(&pts))
+                .flatten()
+        };
+        let ours = fit(expanded
+            .iter()
+            .filter_map(|m| Some((m.u_m_s, eps(m.h_m?))))
+            .collect());
+        let paper_fit = |source: &str| {
+            fit(expanded
+                .iter()
+                .filter_map(|m| {
+                    let r = table3_row(t3, m, source)?;
+                    Some((r.u_over_uif * m.u_if_m_s?, eps(r.h_over_d * d_pipe)))
+                })
+                .collect())
+        };
+        let (num, exp) = (paper_fit("num"), paper_fit("exp"));
+        let case = format!("{shape}{n} ({} beds)", expanded.len());
+        let get = |f: fn(&RichardsonZaki) -> f64| {
+            (
+                ours.as_ref().map(f),
+                num.as_ref().map(f),
+                exp.as_ref().map(f),
+            )
+        };
+        for (quantity, f) in [
+            (
+                "RZ n",
+                (|r: &RichardsonZaki| r.n) as fn(&RichardsonZaki) -> f64,
+            ),
+            ("RZ U_t (m/s)", |r: &RichardsonZaki| r.u_t_m_s),
+        ] {
+            let (ours, paper_num, paper_exp) = get(f);
+            if ours.is_some() {
+                rows.push(TableRow {
+                    table: "3",
+                    case: case.clone(),
+                    quantity,
+                    ours,
+                    paper_num,
+                    paper_exp,
+                });
+            }
         }
     }
     rows
@@ -726,4 +822,61 @@ fn write_sbatch(dir: &Path, plan: &Plan) -> CliResult {
 
 fn fail(path: &Path, e: std::io::Error) -> CliError {
     CliError::Failed(format!("{}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A duo300 case at U/U_if `x` whose mean height follows U = 0.3 ε^2.39, settled at
+    /// φ0 = 0.46 (h_if from the 600 spheres' volume over the pipe's cross-section).
+    fn duo300(x: f64) -> CaseMetrics {
+        let (u_if, phi0, d) = (0.104, 0.46, 0.0254);
+        let solid_m = 600.0 * 0.0048f64.powi(3) / 6.0 / (0.25 * d * d);
+        let h_if = solid_m / phi0;
+        let u = x * u_if;
+        let eps = (u / 0.3).powf(1.0 / 2.39);
+        let h = phi0 * h_if / (1.0 - eps);
+        CaseMetrics {
+            name: format!("duo300_u{u:.3}"),
+            shape: "duo".into(),
+            n: 300,
+            rho_p_over_rho_f: 2.76,
+            u_m_s: u,
+            u_if_m_s: Some(u_if),
+            u_over_uif: Some(x),
+            h_if_m: Some(h_if),
+            phi0: Some(phi0),
+            h_m: Some(h),
+            h_over_d: Some(h / d),
+            h_over_hif: Some(h / h_if),
+            ..CaseMetrics::default()
+        }
+    }
+
+    #[test]
+    fn richardson_zaki_rows_fit_each_bed_and_the_papers_heights() {
+        let rows = table_rows(&[duo300(1.3), duo300(1.6), duo300(1.8)]);
+        let find = |q: &str| rows.iter().find(|r| r.quantity == q).unwrap();
+        let n = find("RZ n");
+        assert_eq!(n.case, "duo300 (3 beds)");
+        // Ours on the law to 1e-9; the paper's own duo300 heights (Num 10.1, 12.6, 15.9 D;
+        // Exp 8.8, 10.4, 12.8 D) through the same solid height give n = 2.62 and 2.52 (± 0.01).
+        assert!((n.ours.unwrap() - 2.39).abs() < 1e-9, "{n:?}");
+        assert!((n.paper_num.unwrap() - 2.62).abs() < 0.01, "{n:?}");
+        assert!((n.paper_exp.unwrap() - 2.52).abs() < 0.01, "{n:?}");
+        assert!((find("RZ U_t (m/s)").ours.unwrap() - 0.3).abs() < 1e-9);
+        // One bed is no fit; a wedged bed (H = h_if) is left out of it.
+        assert!(table_rows(&[duo300(1.3)])
+            .iter()
+            .all(|r| r.quantity != "RZ n"));
+        let mut wedged = duo300(1.8);
+        wedged.h_m = wedged.h_if_m;
+        wedged.h_over_hif = Some(1.0);
+        let rows = table_rows(&[duo300(1.3), duo300(1.6), wedged]);
+        assert_eq!(
+            rows.iter().find(|r| r.quantity == "RZ n").unwrap().case,
+            "duo300 (2 beds)"
+        );
+    }
 }

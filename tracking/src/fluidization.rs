@@ -164,12 +164,7 @@ pub fn fluidization_curve(
             .filter(|q| q.solids_fraction > 0.0 && q.solids_fraction < 1.0)
             .map(|q| ((1.0 - q.solids_fraction).ln(), q.velocity_m_s.ln()))
             .collect();
-        fit_line(&pts).map(|(slope, intercept, r_squared)| RichardsonZaki {
-            n: slope,
-            u_t_m_s: intercept.exp(),
-            r_squared,
-            points: pts.len(),
-        })
+        fit_log_log(&pts, 3)
     });
     let eps0 = 1.0 - points[0].solids_fraction;
     let u_if_height_m_s = richardson_zaki.map(|rz| rz.u_t_m_s * eps0.powf(rz.n));
@@ -270,9 +265,32 @@ fn positive_root(b: f64, a: f64, c: f64) -> Option<f64> {
     r.into_iter().filter(|x| *x > 0.0).min_by(f64::total_cmp)
 }
 
-/// Least-squares line y = slope x + intercept and its R².
-fn fit_line(pts: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
-    if pts.len() < 3 {
+/// Richardson–Zaki law U = U_t ε^n fitted to beds in steady fluidization, one point (U in m/s,
+/// mean void fraction ε) per velocity — e.g. the mean bed heights of Table 3's runs of one
+/// bed, ε = 1 − V_s / (A H). ln U = ln U_t + n ln ε by least squares; None for fewer than two
+/// points or a single ε.
+pub fn richardson_zaki_of_steady_beds(points: &[(f64, f64)]) -> Option<RichardsonZaki> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(u, eps)| *u > 0.0 && *eps > 0.0 && *eps < 1.0)
+        .map(|(u, eps)| (eps.ln(), u.ln()))
+        .collect();
+    fit_log_log(&pts, 2)
+}
+
+/// The law through points (ln ε, ln U), from at least `min_points`.
+fn fit_log_log(pts: &[(f64, f64)], min_points: usize) -> Option<RichardsonZaki> {
+    fit_line(pts, min_points).map(|(slope, intercept, r_squared)| RichardsonZaki {
+        n: slope,
+        u_t_m_s: intercept.exp(),
+        r_squared,
+        points: pts.len(),
+    })
+}
+
+/// Least-squares line y = slope x + intercept and its R², from at least `min_points`.
+fn fit_line(pts: &[(f64, f64)], min_points: usize) -> Option<(f64, f64, f64)> {
+    if pts.len() < min_points.max(2) {
         return None;
     }
     let n = pts.len() as f64;
@@ -470,6 +488,22 @@ mod tests {
         draw_fluidization(&c, 300.0, Some(0.119), &out).unwrap();
         let img = image::open(&out).unwrap();
         assert_eq!((img.width(), img.height()), (1200, 500));
+    }
+
+    #[test]
+    fn steady_beds_on_a_richardson_zaki_law_give_its_exponent() {
+        // Three beds on U = 0.3 ε^2.39 exactly: n and U_t to 1e-9; one bed is no fit.
+        let pts: Vec<(f64, f64)> = [0.72, 0.78, 0.84]
+            .iter()
+            .map(|&eps: &f64| (0.3 * eps.powf(2.39), eps))
+            .collect();
+        let rz = richardson_zaki_of_steady_beds(&pts).unwrap();
+        assert!(
+            (rz.n - 2.39).abs() < 1e-9 && (rz.u_t_m_s - 0.3).abs() < 1e-9,
+            "{rz:?}"
+        );
+        assert_eq!(rz.points, 3);
+        assert!(richardson_zaki_of_steady_beds(&pts[..1]).is_none());
     }
 
     #[test]
