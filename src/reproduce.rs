@@ -549,7 +549,7 @@ fn richardson_zaki_rows(metrics: &[CaseMetrics], t3: &[paper::Table3Row]) -> Vec
                 .collect())
         };
         let (num, exp) = (paper_fit("num"), paper_fit("exp"));
-        let case = format!("{shape}{n} ({} beds)", expanded.len());
+        let case = format!("{shape}{n} ({} velocities)", expanded.len());
         let get = |f: fn(&RichardsonZaki) -> f64| {
             (
                 ours.as_ref().map(f),
@@ -859,7 +859,7 @@ mod tests {
         let rows = table_rows(&[duo300(1.3), duo300(1.6), duo300(1.8)]);
         let find = |q: &str| rows.iter().find(|r| r.quantity == q).unwrap();
         let n = find("RZ n");
-        assert_eq!(n.case, "duo300 (3 beds)");
+        assert_eq!(n.case, "duo300 (3 velocities)");
         // Ours on the law to 1e-9; the paper's own duo300 heights (Num 10.1, 12.6, 15.9 D;
         // Exp 8.8, 10.4, 12.8 D) through the same solid height give n = 2.62 and 2.52 (± 0.01).
         assert!((n.ours.unwrap() - 2.39).abs() < 1e-9, "{n:?}");
@@ -876,7 +876,7 @@ mod tests {
         let rows = table_rows(&[duo300(1.3), duo300(1.6), wedged]);
         assert_eq!(
             rows.iter().find(|r| r.quantity == "RZ n").unwrap().case,
-            "duo300 (2 beds)"
+            "duo300 (2 velocities)"
         );
     }
 }
