@@ -308,7 +308,7 @@ pub fn analyse(run: &Path, case: &Case) -> Result<CaseMetrics, CliError> {
     let shape = p.shape.paper_element().to_string();
     let rho_ratio = p.density / case.fluid.density;
     // Table 1 is for the aluminium elements: other densities have their own U_if.
-    let table1 = paper::table1_row(&shape, p.count).filter(|_| (rho_ratio - 2.76).abs() < 0.01);
+    let table1 = paper::table1_row(&shape, p.count).filter(|_| aluminium(rho_ratio));
     let u_if = table1.as_ref().map(|r| r.u_if_m_s);
     let u = case.fluid.superficial_velocity_m_s;
     let d_pipe = case.pipe.diameter_m;
@@ -441,7 +441,7 @@ pub fn table_rows(metrics: &[CaseMetrics]) -> Vec<TableRow> {
         })
     };
     for m in metrics {
-        let al = (m.rho_p_over_rho_f - 2.76).abs() < 0.01;
+        let al = aluminium(m.rho_p_over_rho_f);
         let p1 = t1.iter().find(|r| al && r.shape == m.shape && r.n == m.n);
         row(
             "1",
@@ -478,7 +478,13 @@ pub fn table_rows(metrics: &[CaseMetrics]) -> Vec<TableRow> {
 
 /// Whether a case is one of Table 3's: the paper's aluminium elements at one of its velocities.
 fn in_table3(m: &CaseMetrics) -> bool {
-    (m.rho_p_over_rho_f - 2.76).abs() < 0.01 && m.name.contains("_u") && !m.name.contains("_rho")
+    aluminium(m.rho_p_over_rho_f) && m.name.contains("_u") && !m.name.contains("_rho")
+}
+
+/// Whether a density ratio ρ_p/ρ_f is the paper's aluminium in water (2.76), the elements of
+/// Tables 1 and 3.
+fn aluminium(rho_p_over_rho_f: f64) -> bool {
+    (rho_p_over_rho_f - 2.76).abs() < 0.01
 }
 
 /// The Table 3 row (`source` "num" or "exp") of the same bed at the nearest U/U_if (the
@@ -539,6 +545,9 @@ fn richardson_zaki_rows(metrics: &[CaseMetrics], t3: &[paper::Table3Row]) -> Vec
             .iter()
             .filter_map(|m| Some((m.u_m_s, eps(m.h_m?))))
             .collect());
+        let Some(ours) = ours else {
+            continue;
+        };
         let paper_fit = |source: &str| {
             fit(expanded
                 .iter()
@@ -550,32 +559,18 @@ fn richardson_zaki_rows(metrics: &[CaseMetrics], t3: &[paper::Table3Row]) -> Vec
         };
         let (num, exp) = (paper_fit("num"), paper_fit("exp"));
         let case = format!("{shape}{n} ({} velocities)", expanded.len());
-        let get = |f: fn(&RichardsonZaki) -> f64| {
-            (
-                ours.as_ref().map(f),
-                num.as_ref().map(f),
-                exp.as_ref().map(f),
-            )
+        let mut push = |quantity, f: fn(&RichardsonZaki) -> f64| {
+            rows.push(TableRow {
+                table: "3",
+                case: case.clone(),
+                quantity,
+                ours: Some(f(&ours)),
+                paper_num: num.as_ref().map(f),
+                paper_exp: exp.as_ref().map(f),
+            })
         };
-        for (quantity, f) in [
-            (
-                "RZ n",
-                (|r: &RichardsonZaki| r.n) as fn(&RichardsonZaki) -> f64,
-            ),
-            ("RZ U_t (m/s)", |r: &RichardsonZaki| r.u_t_m_s),
-        ] {
-            let (ours, paper_num, paper_exp) = get(f);
-            if ours.is_some() {
-                rows.push(TableRow {
-                    table: "3",
-                    case: case.clone(),
-                    quantity,
-                    ours,
-                    paper_num,
-                    paper_exp,
-                });
-            }
-        }
+        push("RZ n", |r| r.n);
+        push("RZ U_t (m/s)", |r| r.u_t_m_s);
     }
     rows
 }
