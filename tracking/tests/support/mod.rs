@@ -655,9 +655,17 @@ pub fn to_u8(img: &Array2<f32>) -> Vec<u8> {
         .collect()
 }
 
-/// Writes frames as `frame_00000.png` … into `dir`.
+/// Writes frames as `frame_00000.png` … into `dir`, removing the `frame_*.png` already there.
 pub fn write_png_frames(dir: &std::path::Path, frames: &[Array2<f32>]) {
     std::fs::create_dir_all(dir).expect("frame dir");
+    // A longer movie written here before would leave its later frames behind, and a reader of
+    // the folder would take them as part of this one.
+    for entry in std::fs::read_dir(dir).expect("frame dir").flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with("frame_") && name.ends_with(".png") {
+            std::fs::remove_file(entry.path()).expect("old frame");
+        }
+    }
     for (i, f) in frames.iter().enumerate() {
         let (h, w) = f.dim();
         image::save_buffer(
