@@ -16,6 +16,7 @@ mod paper_cases;
 mod progress;
 mod render;
 mod reproduce;
+mod run_spheres;
 mod simulate;
 mod theta;
 mod track;

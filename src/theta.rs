@@ -5,6 +5,7 @@
 
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
+use crate::run_spheres::for_each_snapshot;
 use crate::waves::wave_params;
 use clap::Args;
 use fluidbed_sim::case_file::load_case;
@@ -12,7 +13,6 @@ use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_tracking::diagram::{theta_diagram, DiagramScale};
 use fluidbed_tracking::jam::{jams, JamParams};
 use fluidbed_tracking::phi_field::PhiField;
-use fluidbed_tracking::spheres::SpheresReader;
 use fluidbed_tracking::theta::{frame_interval, theta, theta_db, Sample, ThetaParams};
 use fluidbed_tracking::tracks::read_csv;
 use fluidbed_tracking::wall_layer::{wall_layer_samples, WallSide};
@@ -26,7 +26,8 @@ pub struct ThetaArgs {
     /// tracks.csv (ARCHITECTURE.md §4), from `fluidbed track` or any trackpy-style table — or
     /// a simulation RUN directory: then its wall-layer spheres facing the camera (surface
     /// within `--wall-gap-d` of the wall, world y < 0) are analysed directly, without camera or
-    /// tracker.
+    /// tracker (its spheres.csv, or the spheres.csv.part of a run still writing, up to its last
+    /// complete frame).
     pub tracks: PathBuf,
     /// Analysis directory to write: theta.csv, theta.png, vrms.csv, jams.csv, bed.csv (bed
     /// height from the beads seen; packing fraction and Δp empty: images do not give them),
@@ -72,20 +73,19 @@ pub struct ThetaArgs {
 }
 
 /// Wall-layer samples (surface within `wall_gap_d` diameters of the wall) of every output of
-/// a simulation run, and its sphere diameter (m).
+/// a simulation run (spheres.csv, or the spheres.csv.part of a run still writing up to its
+/// last complete frame), and its sphere diameter (m).
 fn run_samples(run: &Path, wall_gap_d: f64) -> Result<(Vec<Sample>, f64), CliError> {
     let case =
         load_case(&run.join("case.toml"), &[]).map_err(|e| CliError::Input(e.to_string()))?;
-    let mut reader = SpheresReader::open(&run.join("spheres.csv"))
-        .map_err(|e| CliError::Input(e.to_string()))?;
     let r_pipe = 0.5 * case.pipe.diameter_m;
     let gap = wall_gap_d * case.particles.sphere_diameter_m;
     let mut out = Vec::new();
-    while let Some(snap) = reader
-        .next_snapshot()
-        .map_err(|e| CliError::Input(e.to_string()))?
-    {
-        wall_layer_samples(&snap, r_pipe, gap, WallSide::Front, &mut out);
+    let note = for_each_snapshot(run, &case, false, |snap| {
+        wall_layer_samples(snap, r_pipe, gap, WallSide::Front, &mut out)
+    })?;
+    if let Some(n) = note {
+        eprintln!("note: {}: {n}", run.display());
     }
     Ok((out, case.particles.sphere_diameter_m))
 }

@@ -5,14 +5,13 @@
 
 use crate::error::{CliError, CliResult};
 use crate::outdir::prepare_out_dir;
-use crate::progress::bar;
+use crate::run_spheres::for_each_snapshot;
 use clap::Args;
 use fluidbed_sim::case::Case;
 use fluidbed_sim::case_file::load_case;
 use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_tracking::diagram::phi_diagram;
 use fluidbed_tracking::phi_field::PhiField;
-use fluidbed_tracking::spheres::{Snapshot, SpheresReader};
 use fluidbed_tracking::waves::{analyse_waves, WaveParams, WaveSummary};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -82,8 +81,8 @@ fn input_err(e: impl ToString) -> CliError {
     CliError::Input(e.to_string())
 }
 
-/// φ of every frame of a run's spheres.csv (or spheres.csv.part, tolerating the frame being
-/// written: a malformed last line ends the reading, a short last frame is dropped).
+/// φ of every frame of a run's spheres.csv (or spheres.csv.part, up to its last complete
+/// frame).
 fn run_field(
     run: &Path,
     case: &Case,
@@ -91,60 +90,10 @@ fn run_field(
     bin_m: f64,
     quiet: bool,
 ) -> Result<(PhiField, Option<String>), CliError> {
-    let (path, partial) = match (run.join("spheres.csv"), run.join("spheres.csv.part")) {
-        (p, _) if p.is_file() => (p, false),
-        (_, p) if p.is_file() => (p, true),
-        (p, _) => {
-            return Err(CliError::Input(format!(
-                "{}: not found: expected a run directory written by `fluidbed simulate` with output.spheres_csv = true",
-                p.display()
-            )))
-        }
-    };
-    let mut reader = SpheresReader::open(&path).map_err(input_err)?;
-    let t = &case.time;
-    let expected =
-        (t.output_interval_s > 0.0).then(|| (t.end_s / t.output_interval_s).round() as u64 + 1);
-    let pb = bar(
-        expected,
-        "reading spheres [{bar:40}] {pos}/{len} frames ({elapsed})",
-        quiet,
-    );
     let mut field = PhiField::new(case.pipe.length_m, bin_m);
-    let mut pending: Option<Snapshot> = None;
-    let mut note = None;
-    loop {
-        match reader.next_snapshot() {
-            Ok(Some(s)) => {
-                if let Some(p) = pending.replace(s) {
-                    field.push_snapshot(&p, pipe_diameter_m);
-                    pb.inc(1);
-                }
-            }
-            Ok(None) => break,
-            Err(e) if partial && (pending.is_some() || field.frames() > 0) => {
-                note = Some(format!("stopped at the frame being written: {e}"));
-                pending = None;
-                break;
-            }
-            Err(e) => return Err(input_err(e)),
-        }
-    }
-    if let Some(p) = pending {
-        let short = partial
-            && field.frames() > 0
-            && p.spheres.len() < (case.particles.count * case.particles.shape.spheres());
-        if short {
-            note = Some(format!(
-                "dropped the frame at {} s being written ({} spheres)",
-                p.time_s,
-                p.spheres.len()
-            ));
-        } else {
-            field.push_snapshot(&p, pipe_diameter_m);
-        }
-    }
-    pb.finish_and_clear();
+    let note = for_each_snapshot(run, case, quiet, |s| {
+        field.push_snapshot(s, pipe_diameter_m)
+    })?;
     Ok((field, note))
 }
 

@@ -171,4 +171,26 @@ fn theta_straight_from_a_simulation_run() {
     let o = theta(&run, &tmp.path().join("bad"), &["--wall-gap-d=-1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--wall-gap-d"));
+    // A run still writing: its spheres.csv.part, cut inside the last line, is read up to the
+    // frame before the one being written, with a note; those frames give the same θ rows.
+    let full = std::fs::read_to_string(run.join("spheres.csv")).unwrap();
+    std::fs::remove_file(run.join("spheres.csv")).unwrap();
+    std::fs::write(run.join("spheres.csv.part"), &full[..full.len() - 7]).unwrap();
+    let part_out = tmp.path().join("part");
+    let o = theta(&run, &part_out, &["--bin-mm", "20"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("still writing"), "{err}");
+    let rows = |dir: &Path| {
+        let text = std::fs::read_to_string(dir.join("theta.csv")).unwrap();
+        text.lines().skip(1).map(str::to_string).collect::<Vec<_>>()
+    };
+    let (whole, cut) = (rows(&out), rows(&part_out));
+    assert!(
+        !cut.is_empty() && cut.len() <= whole.len(),
+        "{} of {}",
+        cut.len(),
+        whole.len()
+    );
+    assert_eq!(cut[..], whole[..cut.len()]);
 }
