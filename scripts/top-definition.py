@@ -10,7 +10,10 @@ of the top — the mean centre height of the five highest spheres, the 98th / 95
 percentile of the sphere centre heights, and the half-bulk top of `fluidbed waves` — it
 prints c_up, c_down (in U_if of duo300, 0.104 m/s) and the swing (mean height gained per
 rising leg, in D), cut into legs exactly as `fluidbed waves` does: a centred 0.05 s moving
-average, then turning points with a hysteresis of d/2 = 2.4 mm. Needs numpy and pandas.
+average, then turning points with a hysteresis of d/2 = 2.4 mm. It also prints the share of
+the unsmoothed top's fall made in steps faster than a lone grain settles (0.37 m/s) — jumps
+of the definition, not motion — and c_up, c_down of the same legs without those steps.
+Needs numpy and pandas.
 """
 import sys
 
@@ -18,6 +21,9 @@ import numpy as np
 import pandas as pd
 
 D_M, U_IF_M_S, SMOOTH_S, SWING_M = 0.0254, 0.104, 0.05, 0.0024
+# A lone sphere's settling speed in the paper pipe (README): no grain falls faster, so a top
+# that does between two outputs has jumped (a thinning plug dropped out of the definition).
+GRAIN_FALL_M_S = 0.37
 
 
 def smooth(x, dt):
@@ -93,6 +99,21 @@ def main():
         swing = up / max(rises, 1) / D_M
         print(f"{name:>18}: mean {h.mean() / D_M:6.2f} D, c_up/U_if {c_up:5.2f}, "
               f"c_down/U_if {c_down:6.2f}, swing {swing:4.2f} D ({rises} rises, {falls} falls)")
+        step = np.diff(h)
+        slow = np.abs(step) <= GRAIN_FALL_M_S * dt
+        fall = -step[step < 0].sum()
+        jumped = -step[(step < 0) & ~slow].sum() / fall + 0.0 if fall > 0 else float("nan")
+        up = up_t = down = down_t = 0.0
+        for a, b in zip(tp[:-1], tp[1:]):
+            keep = slow[a:b]
+            if s[b] > s[a]:
+                up, up_t = up + step[a:b][keep].sum(), up_t + dt * keep.sum()
+            else:
+                down, down_t = down + step[a:b][keep].sum(), down_t + dt * keep.sum()
+        c_up = up / up_t / U_IF_M_S if up_t else float("nan")
+        c_down = down / down_t / U_IF_M_S if down_t else float("nan")
+        print(f"{'':>18}  fall in jumps > {GRAIN_FALL_M_S} m/s: {100 * jumped:3.0f} %; "
+              f"without them c_up/U_if {c_up:5.2f}, c_down/U_if {c_down:6.2f}")
 
 
 if __name__ == "__main__":
