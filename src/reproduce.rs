@@ -102,6 +102,13 @@ pub struct CaseMetrics {
     pub h_over_hif: Option<f64>,
     pub c_up_over_uif: Option<f64>,
     pub c_down_over_uif: Option<f64>,
+    /// c_up and c_down of the grains' top (`waves`' grain_top: the five highest sphere
+    /// centres), which moves with the grains where the half-bulk top jumps. Absent from
+    /// metrics written before it.
+    #[serde(default)]
+    pub grain_c_up_over_uif: Option<f64>,
+    #[serde(default)]
+    pub grain_c_down_over_uif: Option<f64>,
     pub lambda_m: Option<f64>,
     pub lambda_over_d: Option<f64>,
     pub top_frequency_hz: Option<f64>,
@@ -340,6 +347,8 @@ pub fn analyse(run: &Path, case: &Case) -> Result<CaseMetrics, CliError> {
         h_over_hif: h.zip(h_if).map(|(h, hi)| h / hi),
         c_up_over_uif: per_uif(sm.celerities.c_up_m_s),
         c_down_over_uif: per_uif(sm.celerities.c_down_m_s),
+        grain_c_up_over_uif: per_uif(w.grain_top.c_up_m_s),
+        grain_c_down_over_uif: per_uif(w.grain_top.c_down_m_s),
         lambda_m: sm.lambda_m,
         lambda_over_d: sm.lambda_m.map(|l| l / d_pipe),
         top_frequency_hz: sm.top_frequency_hz,
@@ -462,8 +471,12 @@ pub fn table_rows(metrics: &[CaseMetrics]) -> Vec<TableRow> {
             row("3", &m.name, "H/D", m.h_over_d, n, e);
             let (n, e) = q(|r| r.c_up_over_uif);
             row("3", &m.name, "c_up/U_if", m.c_up_over_uif, n, e);
+            let up = m.grain_c_up_over_uif;
+            row("3", &m.name, "c_up/U_if (grain top)", up, n, e);
             let (n, e) = q(|r| r.c_down_over_uif);
             row("3", &m.name, "c_down/U_if", m.c_down_over_uif, n, e);
+            let down = m.grain_c_down_over_uif;
+            row("3", &m.name, "c_down/U_if (grain top)", down, n, e);
             let (n, e) = q(|r| r.lambda_over_d);
             row("3", &m.name, "lambda/D", m.lambda_over_d, n, e);
         } else {

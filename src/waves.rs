@@ -12,7 +12,9 @@ use fluidbed_sim::case_file::load_case;
 use fluidbed_sim::output::atomic::write_atomic;
 use fluidbed_tracking::diagram::phi_diagram;
 use fluidbed_tracking::phi_field::PhiField;
-use fluidbed_tracking::waves::{analyse_waves, WaveParams, WaveSummary};
+use fluidbed_tracking::waves::{
+    analyse_waves, grain_top_m, top_celerities, Celerities, WaveParams, WaveSummary,
+};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -71,6 +73,10 @@ pub struct RunWaves {
     pub field: PhiField,
     pub summary: WaveSummary,
     pub params: WaveParams,
+    /// c_up, c_down and the swing of the grains' top ([`grain_top_m`]) over the same window
+    /// and legs' rules: the top of the grains moves with them, where the half-bulk H of
+    /// `summary` jumps when a thinning top plug falls below half the bulk φ.
+    pub grain_top: Celerities,
     /// Tube inner diameter used (m).
     pub pipe_diameter_m: f64,
     /// Where reading stopped early in a spheres.csv.part (a run still writing).
@@ -81,20 +87,40 @@ fn input_err(e: impl ToString) -> CliError {
     CliError::Input(e.to_string())
 }
 
+/// What [`run_field`] reads from a run.
+struct RunField {
+    field: PhiField,
+    /// (time s, the grains' top m) of every frame.
+    grain_tops: Vec<(f64, f64)>,
+    note: Option<String>,
+}
+
 /// φ of every frame of a run's spheres.csv (or spheres.csv.part, up to its last complete
-/// frame).
+/// frame), and each frame's grains' top of `grain_top_spheres`.
 fn run_field(
     run: &Path,
     case: &Case,
     pipe_diameter_m: f64,
     bin_m: f64,
+    grain_top_spheres: usize,
     quiet: bool,
-) -> Result<(PhiField, Option<String>), CliError> {
+) -> Result<RunField, CliError> {
     let mut field = PhiField::new(case.pipe.length_m, bin_m);
+    let mut tops = Vec::new();
+    let mut z = Vec::new();
     let note = for_each_snapshot(run, case, quiet, |s| {
-        field.push_snapshot(s, pipe_diameter_m)
+        field.push_snapshot(s, pipe_diameter_m);
+        z.clear();
+        z.extend(s.spheres.iter().map(|r| r.position[2]));
+        if let Some(top) = grain_top_m(&z, grain_top_spheres) {
+            tops.push((s.time_s, top));
+        }
     })?;
-    Ok((field, note))
+    Ok(RunField {
+        field,
+        grain_tops: tops,
+        note,
+    })
 }
 
 fn check_positive(name: &str, v: Option<f64>) -> Result<(), CliError> {
@@ -156,7 +182,19 @@ pub fn waves_of_run(run: &Path, o: &RunWaveOptions) -> Result<RunWaves, CliError
         .sphere_diameter_m
         .unwrap_or(case.particles.sphere_diameter_m);
     let bin_m = o.bin_m.unwrap_or(d);
-    let (field, note) = run_field(run, &case, pipe_diameter_m, bin_m, o.quiet)?;
+    let params = wave_params(d);
+    let RunField {
+        field,
+        grain_tops,
+        note,
+    } = run_field(
+        run,
+        &case,
+        pipe_diameter_m,
+        bin_m,
+        params.grain_top_spheres,
+        o.quiet,
+    )?;
     let from_s = o.from_s.or(Some(
         case.time.settle_s
             + if case.fluid.enabled {
@@ -166,13 +204,22 @@ pub fn waves_of_run(run: &Path, o: &RunWaveOptions) -> Result<RunWaves, CliError
             },
     ));
     let field = window(&field, from_s, o.to_s, run)?;
-    let params = wave_params(d);
     let summary = analyse_waves(&field, &params);
+    let (t0, t1) = (
+        field.times_s.first().copied().unwrap_or(f64::NAN),
+        field.times_s.last().copied().unwrap_or(f64::NAN),
+    );
+    let (times, heights): (Vec<f64>, Vec<f64>) = grain_tops
+        .into_iter()
+        .filter(|&(t, _)| t >= t0 && t <= t1)
+        .unzip();
+    let grain_top = top_celerities(&times, &heights, params.smooth_s, params.min_swing_m);
     Ok(RunWaves {
         case,
         field,
         summary,
         params,
+        grain_top,
         pipe_diameter_m,
         note,
     })
@@ -192,6 +239,7 @@ fn summary_toml(
     p: &WaveParams,
     d_pipe: f64,
     case: Option<&Case>,
+    grain_top: Option<&Celerities>,
 ) -> String {
     let mut t = String::from(
         "# fluidbed waves: bed structure as Table 3 of Cúñez, Lima & Franklin (2021)\n",
@@ -237,6 +285,26 @@ fn summary_toml(
         "no full rising leg of the top",
     );
     let _ = writeln!(t, "rises = {}\nfalls = {}", c.rises, c.falls);
+    if let Some(g) = grain_top {
+        let _ = writeln!(
+            t,
+            "# the grains' top: mean centre height of the {} highest spheres",
+            p.grain_top_spheres
+        );
+        opt(
+            &mut t,
+            "grain_top_c_up_m_s",
+            g.c_up_m_s,
+            "no full rising leg",
+        );
+        opt(
+            &mut t,
+            "grain_top_c_down_m_s",
+            g.c_down_m_s,
+            "no full falling leg",
+        );
+        opt(&mut t, "grain_top_swing_m", g.swing_m, "no full rising leg");
+    }
     opt(&mut t, "lambda_m", s.lambda_m, "no plugs");
     opt(
         &mut t,
@@ -280,18 +348,16 @@ fn summary_toml(
                 if case.fluid.enabled {
                     let _ = writeln!(t, "U_over_U_if = {}", u / uif);
                 }
-                opt(
-                    &mut t,
-                    "c_up_over_U_if",
-                    c.c_up_m_s.map(|v| v / uif),
-                    "no c_up",
-                );
-                opt(
-                    &mut t,
-                    "c_down_over_U_if",
-                    c.c_down_m_s.map(|v| v / uif),
-                    "no c_down",
-                );
+                let per_uif = |t: &mut String, prefix: &str, c: &Celerities| {
+                    let up = c.c_up_m_s.map(|v| v / uif);
+                    opt(t, &format!("{prefix}c_up_over_U_if"), up, "no c_up");
+                    let down = c.c_down_m_s.map(|v| v / uif);
+                    opt(t, &format!("{prefix}c_down_over_U_if"), down, "no c_down");
+                };
+                per_uif(&mut t, "", c);
+                if let Some(g) = grain_top {
+                    per_uif(&mut t, "grain_top_", g);
+                }
             }
             None => {
                 let _ = writeln!(t, "# U_if: not in Table 1 for this bed");
@@ -306,7 +372,7 @@ pub fn run(a: &WavesArgs) -> CliResult {
     check_positive("--pipe-diameter-mm", a.pipe_diameter_mm)?;
     check_positive("--sphere-diameter-mm", a.sphere_diameter_mm)?;
     let mm = |v: Option<f64>| v.map(|x| 1e-3 * x);
-    let (field, summary, params, d_pipe, case, note) = if a.input.is_dir() {
+    let (field, summary, params, d_pipe, case, grain_top, note) = if a.input.is_dir() {
         let o = RunWaveOptions {
             bin_m: mm(a.bin_mm),
             from_s: a.from,
@@ -322,6 +388,7 @@ pub fn run(a: &WavesArgs) -> CliResult {
             r.params,
             r.pipe_diameter_m,
             Some(r.case),
+            Some(r.grain_top),
             r.note,
         )
     } else if a.input.is_file() {
@@ -334,7 +401,7 @@ pub fn run(a: &WavesArgs) -> CliResult {
         let params = wave_params(d);
         let summary = analyse_waves(&field, &params);
         let d_pipe = mm(a.pipe_diameter_mm).unwrap_or(25.4e-3);
-        (field, summary, params, d_pipe, None, note)
+        (field, summary, params, d_pipe, None, None, note)
     } else {
         return Err(CliError::Input(format!(
             "{}: not found: expected a run directory or a phi.csv",
@@ -364,7 +431,15 @@ pub fn run(a: &WavesArgs) -> CliResult {
         );
     }
     write_atomic(&a.out.join("plugs.csv"), pc.as_bytes()).map_err(failed)?;
-    let toml = summary_toml(&a.input, &field, &summary, &params, d_pipe, case.as_ref());
+    let toml = summary_toml(
+        &a.input,
+        &field,
+        &summary,
+        &params,
+        d_pipe,
+        case.as_ref(),
+        grain_top.as_ref(),
+    );
     write_atomic(&a.out.join("waves.toml"), toml.as_bytes()).map_err(failed)?;
     let png = a.out.join("phi.png");
     let tmp = a.out.join(".phi.png.part.png");
@@ -392,6 +467,15 @@ pub fn run(a: &WavesArgs) -> CliResult {
         summary.plugs.len(),
         show(summary.top_frequency_hz, 1.0, " Hz"),
     );
+    if let Some(g) = &grain_top {
+        println!(
+            "  the grains' top ({} highest spheres): c_up = {}, c_down = {}, swing {}",
+            params.grain_top_spheres,
+            show(g.c_up_m_s, 1.0, " m/s"),
+            show(g.c_down_m_s, 1.0, " m/s"),
+            show(g.swing_m, 1.0 / d_pipe, " D"),
+        );
+    }
     Ok(())
 }
 

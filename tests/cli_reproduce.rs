@@ -41,9 +41,10 @@ fn quick_reproduce_prints_the_side_by_side_tables_and_resumes() {
         lines.next().unwrap(),
         "table,case,quantity,ours,paper_num,paper_exp,rel_err_vs_num,rel_err_vs_exp"
     );
-    // Per case: 2 Table 1 rows and 5 Table 3 rows, with the paper's values filled in.
+    // Per case: 2 Table 1 rows and 7 Table 3 rows (c_up and c_down also of the grains' top),
+    // with the paper's values filled in.
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 14, "{table}");
+    assert_eq!(rows.len(), 18, "{table}");
     let h = rows
         .iter()
         .find(|r| r[1] == "duo150_u0.137" && r[2] == "H/D")

@@ -101,6 +101,20 @@ fn waves_of_an_oscillating_bed() {
     // Each rising leg gains 2A (within 5 %).
     let swing = toml_value(&t, "top_swing_m").unwrap();
     assert!((swing / (2.0 * 0.02) - 1.0).abs() < 0.05, "swing {swing}");
+    // The grains' top, the five highest centres, is the top layer at 19.5/20 of H(t): its
+    // celerities and swing are 0.975 of the column's (within 5 %).
+    let g = |k: &str| toml_value(&t, k).unwrap_or_else(|| panic!("{k} missing\n{t}"));
+    let (g_up, g_down) = (g("grain_top_c_up_m_s"), g("grain_top_c_down_m_s"));
+    assert!((g_up / (0.975 * c) - 1.0).abs() < 0.05, "grain c_up {g_up}");
+    assert!(
+        (g_down / (-0.975 * c) - 1.0).abs() < 0.05,
+        "grain c_down {g_down}"
+    );
+    let g_swing = g("grain_top_swing_m");
+    assert!(
+        (g_swing / (0.975 * 0.04) - 1.0).abs() < 0.05,
+        "grain swing {g_swing}"
+    );
     // Table 1 has no bed of 140 single spheres: no U_if, so no normalised celerities.
     assert!(
         t.contains("U_m_s = 0.137") && !t.contains("c_up_over_U_if"),
@@ -119,6 +133,8 @@ fn waves_of_an_oscillating_bed() {
         String::from_utf8_lossy(&st.stderr)
     );
     let t2 = std::fs::read_to_string(again.join("waves.toml")).unwrap();
+    // A phi.csv has no spheres: no grains' top.
+    assert!(!t2.contains("grain_top"), "{t2}");
     assert!(
         (toml_value(&t2, "H_m").unwrap() / h - 1.0).abs() < 1e-9,
         "{t2}"

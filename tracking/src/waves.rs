@@ -56,6 +56,10 @@ pub struct WaveParams {
     /// distributor is less dense than the bulk (wall ordering: φ ≈ 0.33–0.40 against ≈ 0.45),
     /// which would otherwise make a settled bed one long plug].
     pub bottom_margin_m: f64,
+    /// How many of the highest sphere centres make the grains' top ([`grain_top_m`], for a
+    /// run's spheres) [5: the level of the highest grains, the edge an image of the bed shows;
+    /// five average out a lone grain above it].
+    pub grain_top_spheres: usize,
 }
 
 impl Default for WaveParams {
@@ -70,6 +74,7 @@ impl Default for WaveParams {
             min_contrast: 0.15,
             min_plug_m: 4.8e-3,
             bottom_margin_m: 4.8e-3,
+            grain_top_spheres: 5,
         }
     }
 }
@@ -217,6 +222,23 @@ pub fn turning_points(x: &[f64], swing: f64) -> Vec<usize> {
         }
     }
     out
+}
+
+/// The grains' top (m): the mean of the `count` highest of the sphere centre heights `z_m`
+/// (of all of them when fewer; None when there are none). It moves with the grains: the
+/// half-bulk H ([`crate::phi_field::bed_height_m`]) drops by a plug's length in one frame when
+/// a thinning plug at the top falls below half the bulk φ, which no grain does.
+pub fn grain_top_m(z_m: &[f64], count: usize) -> Option<f64> {
+    if z_m.is_empty() || count == 0 {
+        return None;
+    }
+    let mut z = z_m.to_vec();
+    let k = count.min(z.len());
+    let cut = z.len() - k;
+    if cut > 0 {
+        z.select_nth_unstable_by(cut, f64::total_cmp);
+    }
+    Some(z[cut..].iter().sum::<f64>() / k as f64)
 }
 
 /// c_up and c_down of the bed's top from H(t): smoothed over `smooth_s`, cut at the turning
@@ -557,6 +579,17 @@ mod tests {
         );
         // A uniform bed has no plugs.
         assert!(s.plugs.is_empty() && s.lambda_m.is_none());
+    }
+
+    #[test]
+    fn grain_top_is_the_mean_of_the_highest_centres() {
+        let z = [0.01, 0.05, 0.03, 0.04, 0.02];
+        assert!((grain_top_m(&z, 2).unwrap() - 0.045).abs() < 1e-15);
+        assert!((grain_top_m(&z, 1).unwrap() - 0.05).abs() < 1e-15);
+        // Fewer spheres than asked: all of them.
+        assert!((grain_top_m(&z, 9).unwrap() - 0.03).abs() < 1e-15);
+        assert_eq!(grain_top_m(&[], 5), None);
+        assert_eq!(grain_top_m(&z, 0), None);
     }
 
     #[test]
