@@ -17,7 +17,6 @@ pub fn for_each_snapshot(
     quiet: bool,
     mut each: impl FnMut(&Snapshot),
 ) -> Result<Option<String>, CliError> {
-    let input_err = |e: String| CliError::Input(e);
     let (path, partial) = match (run.join("spheres.csv"), run.join("spheres.csv.part")) {
         (p, _) if p.is_file() => (p, false),
         (_, p) if p.is_file() => (p, true),
@@ -28,7 +27,7 @@ pub fn for_each_snapshot(
             )))
         }
     };
-    let mut reader = SpheresReader::open(&path).map_err(|e| input_err(e.to_string()))?;
+    let mut reader = SpheresReader::open(&path).map_err(|e| CliError::Input(e.to_string()))?;
     let t = &case.time;
     let expected =
         (t.output_interval_s > 0.0).then(|| (t.end_s / t.output_interval_s).round() as u64 + 1);
@@ -56,7 +55,7 @@ pub fn for_each_snapshot(
                 pending = None;
                 break;
             }
-            Err(e) => return Err(input_err(e.to_string())),
+            Err(e) => return Err(CliError::Input(e.to_string())),
         }
     }
     if let Some(p) = pending {

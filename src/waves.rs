@@ -106,19 +106,20 @@ fn run_field(
     quiet: bool,
 ) -> Result<RunField, CliError> {
     let mut field = PhiField::new(case.pipe.length_m, bin_m);
-    let mut tops = Vec::new();
+    let mut grain_tops = Vec::new();
+    // One buffer of the frame's heights for every frame.
     let mut z = Vec::new();
     let note = for_each_snapshot(run, case, quiet, |s| {
         field.push_snapshot(s, pipe_diameter_m);
         z.clear();
         z.extend(s.spheres.iter().map(|r| r.position[2]));
-        if let Some(top) = grain_top_m(&z, grain_top_spheres) {
-            tops.push((s.time_s, top));
+        if let Some(top) = grain_top_m(&mut z, grain_top_spheres) {
+            grain_tops.push((s.time_s, top));
         }
     })?;
     Ok(RunField {
         field,
-        grain_tops: tops,
+        grain_tops,
         note,
     })
 }

@@ -225,20 +225,20 @@ pub fn turning_points(x: &[f64], swing: f64) -> Vec<usize> {
 }
 
 /// The grains' top (m): the mean of the `count` highest of the sphere centre heights `z_m`
-/// (of all of them when fewer; None when there are none). It moves with the grains: the
-/// half-bulk H ([`crate::phi_field::bed_height_m`]) drops by a plug's length in one frame when
-/// a thinning plug at the top falls below half the bulk φ, which no grain does.
-pub fn grain_top_m(z_m: &[f64], count: usize) -> Option<f64> {
+/// (of all of them when fewer; None when there are none), found in place (`z_m` is
+/// reordered). It moves with the grains: the half-bulk H ([`crate::phi_field::bed_height_m`])
+/// drops by a plug's length in one frame when a thinning plug at the top falls below half the
+/// bulk φ, which no grain does.
+pub fn grain_top_m(z_m: &mut [f64], count: usize) -> Option<f64> {
     if z_m.is_empty() || count == 0 {
         return None;
     }
-    let mut z = z_m.to_vec();
-    let k = count.min(z.len());
-    let cut = z.len() - k;
+    let k = count.min(z_m.len());
+    let cut = z_m.len() - k;
     if cut > 0 {
-        z.select_nth_unstable_by(cut, f64::total_cmp);
+        z_m.select_nth_unstable_by(cut, f64::total_cmp);
     }
-    Some(z[cut..].iter().sum::<f64>() / k as f64)
+    Some(z_m[cut..].iter().sum::<f64>() / k as f64)
 }
 
 /// c_up and c_down of the bed's top from H(t): smoothed over `smooth_s`, cut at the turning
@@ -584,12 +584,13 @@ mod tests {
     #[test]
     fn grain_top_is_the_mean_of_the_highest_centres() {
         let z = [0.01, 0.05, 0.03, 0.04, 0.02];
-        assert!((grain_top_m(&z, 2).unwrap() - 0.045).abs() < 1e-15);
-        assert!((grain_top_m(&z, 1).unwrap() - 0.05).abs() < 1e-15);
+        let top = |count| grain_top_m(&mut z.clone(), count);
+        assert!((top(2).unwrap() - 0.045).abs() < 1e-15);
+        assert!((top(1).unwrap() - 0.05).abs() < 1e-15);
         // Fewer spheres than asked: all of them.
-        assert!((grain_top_m(&z, 9).unwrap() - 0.03).abs() < 1e-15);
-        assert_eq!(grain_top_m(&[], 5), None);
-        assert_eq!(grain_top_m(&z, 0), None);
+        assert!((top(9).unwrap() - 0.03).abs() < 1e-15);
+        assert_eq!(grain_top_m(&mut [], 5), None);
+        assert_eq!(top(0), None);
     }
 
     #[test]
