@@ -1163,7 +1163,11 @@ impl Workspace {
         // Beads placed so far (strongest votes first): a weaker vote beside one, whose fit
         // walks onto it, stops there instead of placing it a second time.
         let mut claimed: Vec<(f64, f64)> = Vec::new();
+        // Those of them seen whole.
+        let mut whole: Vec<(f64, f64)> = Vec::new();
         let claimed_r_px = CLAIMED * params.diameter_px;
+        let inside_whole_px = INSIDE_WHOLE * params.diameter_px;
+        let diverged_near_px = DIVERGED_NEAR * params.diameter_px;
         let no_rim_need = params.min_match + NO_RIM_MATCH;
         let mut found: Vec<(Detection, f32)> = Vec::new();
         let mut not_gaps: Vec<(f64, f64, f32)> = Vec::with_capacity(cands.len());
@@ -1172,6 +1176,11 @@ impl Workspace {
                 found.extend(self.refine(&con, model, params, (x, y)).map(|d| (d, v)));
                 continue;
             };
+            // A bead centred this close to one seen whole would be hidden on more than half
+            // its disc (its fit would only slide onto the nearer bead): not fitted.
+            if near(&whole, (x, y), inside_whole_px) {
+                continue;
+            }
             let limits = FitLimits {
                 claimed: &claimed,
                 claimed_r_px,
@@ -1203,6 +1212,12 @@ impl Workspace {
                 // A negative gain is a gap: on the conventional camera's test movies 45 % of
                 // the failed fits, and of them one in 700 found a bead by its outline.
                 Err(FitError::Claimed | FitError::Inverted) => None,
+                // A fit that diverged on the disc of a bead already placed is that bead's
+                // shading or the gap beside it: the high-speed benchmark's diverged fits (a
+                // quarter of its votes) lie there three times in four, 1 % of them found a
+                // bead by the outline fit (which costs three template fits), and that bead
+                // was nearly always found again from another vote.
+                Err(FitError::Diverged) if near(&claimed, (x, y), diverged_near_px) => None,
                 _ => self.refine(&con, model, params, (x, y)).and_then(|rim| {
                     let m = match fit_from((rim.x, rim.y)) {
                         Ok(m) => m,
@@ -1220,6 +1235,9 @@ impl Workspace {
                 }),
             };
             if let Some(d) = detection {
+                if d.match_fraction >= WHOLE_MATCH {
+                    whole.push((d.x, d.y));
+                }
                 claimed.push((d.x, d.y));
                 found.push((d, v));
             }
@@ -1399,6 +1417,11 @@ impl Workspace {
     }
 }
 
+/// Whether a point of `at` lies within `r` of `p`.
+fn near(at: &[(f64, f64)], p: (f64, f64), r: f64) -> bool {
+    at.iter().any(|&(x, y)| (p.0 - x).hypot(p.1 - y) < r)
+}
+
 /// Whether detection `k`'s disc (radius `r`) overlaps that of a bead at `at` by over a pixel.
 fn overlaps(k: &Detection, at: (f64, f64), r: f64) -> bool {
     (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0
@@ -1430,6 +1453,14 @@ const WHOLE_MATCH: f64 = 0.97;
 /// A candidate's fit that comes this close (in diameters) to a bead already placed, once its
 /// robust passes begin, is placing that bead again.
 const CLAIMED: f64 = 0.15;
+
+/// A vote closer than this (diameters) to a bead already placed and seen whole is not fitted:
+/// a bead centred there would be hidden on more than 55 % of its disc (0.4 d: 50 %).
+const INSIDE_WHOLE: f64 = 0.35;
+
+/// A template fit from a vote that diverged this close (diameters) to a bead already placed
+/// gets no outline fit (the gap between touching beads lies at 0.5–0.58 d from them).
+const DIVERGED_NEAR: f64 = 0.5;
 
 /// A vote peak this far (in diameters) from every detection gets a second chance.
 const ORPHAN_CLEAR: f64 = 0.35;

@@ -414,11 +414,22 @@ impl BeadTemplate {
                         td: [0.0; LANES],
                         on: [0.0; LANES],
                     };
-                    k.img[..len].copy_from_slice(&row[base as usize..base as usize + len]);
-                    k.ta[..len].copy_from_slice(&a_run[o..o + len]);
-                    k.tb[..len].copy_from_slice(&b_run[o..o + len]);
-                    k.tc[..len].copy_from_slice(&c_run[o..o + len]);
-                    k.td[..len].copy_from_slice(&d_run[o..o + len]);
+                    let b0 = base as usize;
+                    if len == LANES {
+                        // A whole chunk: fixed-size copies compile to vector loads (a
+                        // slice copy of run-time length is a call to memcpy).
+                        k.img.copy_from_slice(&row[b0..b0 + LANES]);
+                        k.ta.copy_from_slice(&a_run[o..o + LANES]);
+                        k.tb.copy_from_slice(&b_run[o..o + LANES]);
+                        k.tc.copy_from_slice(&c_run[o..o + LANES]);
+                        k.td.copy_from_slice(&d_run[o..o + LANES]);
+                    } else {
+                        k.img[..len].copy_from_slice(&row[b0..b0 + len]);
+                        k.ta[..len].copy_from_slice(&a_run[o..o + len]);
+                        k.tb[..len].copy_from_slice(&b_run[o..o + len]);
+                        k.tc[..len].copy_from_slice(&c_run[o..o + len]);
+                        k.td[..len].copy_from_slice(&d_run[o..o + len]);
+                    }
                     let odd = ((base + py) & 1) as usize;
                     for (l, on) in k.on[..len].iter_mut().enumerate() {
                         *on = if sparse && (l + odd) & 1 == 1 {
