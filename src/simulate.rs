@@ -7,7 +7,8 @@ use crate::progress::bar;
 use clap::Args;
 use fluidbed_sim::case::Case;
 use fluidbed_sim::case_file::{load_case, parse_case, to_toml};
-use fluidbed_sim::output::atomic::{remove_stale_temporaries, write_atomic};
+use fluidbed_sim::output::atomic::write_atomic;
+use fluidbed_sim::output::remove_run_temporaries;
 use fluidbed_sim::run::{RunSummary, SimError, Simulation};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -178,7 +179,9 @@ fn resume(
                 )));
             }
             let case = load_case(&case_path, sets).map_err(|e| CliError::Input(e.to_string()))?;
-            remove_stale_temporaries(run_dir)
+            // A run killed before its first checkpoint may have been writing one, or a
+            // particle frame: clean the subdirectories too, not only the run's own.
+            remove_run_temporaries(run_dir)
                 .map_err(|e| CliError::Failed(format!("{}: {e}", run_dir.display())))?;
             let mut sim = Simulation::new(&case, threads).map_err(sim_error)?;
             let summary = with_bar(&case, run_dir, 0.0, quiet, |cb| {

@@ -202,6 +202,34 @@ fn killed_with_sigkill_at_random_moments_it_always_resumes_to_the_same_bytes() {
     }
 }
 
+/// A run killed before its first checkpoint, while writing one or a particle frame, leaves a
+/// temporary in a subdirectory; the resume (which starts such a run again) removes them all.
+/// (The SIGKILL test above found one left in 2026-12-24's suite: its kills had all landed
+/// before the first checkpoint.)
+#[test]
+fn a_resume_before_the_first_checkpoint_removes_the_temporaries_of_every_subdirectory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = write_case(tmp.path());
+    let run = tmp.path().join("run");
+    for d in ["checkpoint", "particles"] {
+        std::fs::create_dir_all(run.join(d)).unwrap();
+    }
+    std::fs::copy(&case, run.join("case.toml")).unwrap();
+    let stale = [
+        run.join(".fluidbed-tmp-a"),
+        run.join("checkpoint/.fluidbed-tmp-b"),
+        run.join("particles/.fluidbed-tmp-c"),
+    ];
+    for f in &stale {
+        std::fs::write(f, b"half").unwrap();
+    }
+    run_ok(&["simulate", "--resume", run.to_str().unwrap()]);
+    for f in &stale {
+        assert!(!f.exists(), "{} left", f.display());
+    }
+    assert!(run.join("elements.csv").exists());
+}
+
 #[test]
 fn an_unstable_case_stops_with_time_element_and_cause_and_keeps_its_checkpoint() {
     let tmp = tempfile::tempdir().unwrap();

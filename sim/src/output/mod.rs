@@ -39,6 +39,20 @@ pub struct WriterState {
     pub fluid_pvd: Vec<(f64, String)>,
 }
 
+/// Removes the temporaries a killed run left in its directory and its subdirectories
+/// (checkpoint, particles, fluid).
+pub fn remove_run_temporaries(dir: &Path) -> std::io::Result<()> {
+    for d in [
+        dir.to_path_buf(),
+        dir.join("checkpoint"),
+        dir.join("particles"),
+        dir.join("fluid"),
+    ] {
+        remove_stale_temporaries(&d)?;
+    }
+    Ok(())
+}
+
 /// Writes one run directory.
 pub struct RunWriter {
     dir: PathBuf,
@@ -112,14 +126,7 @@ impl RunWriter {
             f.seek(SeekFrom::End(0))?;
             Ok(BufWriter::new(f))
         };
-        for d in [
-            dir.to_path_buf(),
-            dir.join("checkpoint"),
-            dir.join("particles"),
-            dir.join("fluid"),
-        ] {
-            remove_stale_temporaries(&d)?;
-        }
+        remove_run_temporaries(dir)?;
         if vtk {
             std::fs::create_dir_all(dir.join("particles"))?;
         }
