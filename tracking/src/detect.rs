@@ -1392,7 +1392,7 @@ impl Workspace {
             .copied()
             .filter(|&(x, y, _)| {
                 kept.iter()
-                    .all(|k| (k.x - x).hypot(k.y - y) >= ORPHAN_CLEAR * params.diameter_px)
+                    .all(|k| !within(k.x - x, k.y - y, ORPHAN_CLEAR * params.diameter_px))
             })
             .collect();
         orphans.sort_by(|a, b| b.2.total_cmp(&a.2));
@@ -1417,14 +1417,21 @@ impl Workspace {
     }
 }
 
+/// Whether the offset (dx, dy) is shorter than `r` — `hypot(dx, dy) < r` without the call
+/// (these scans run for every vote against every bead placed; hypot is a libm call).
+#[inline]
+pub(crate) fn within(dx: f64, dy: f64, r: f64) -> bool {
+    r > 0.0 && dx * dx + dy * dy < r * r
+}
+
 /// Whether a point of `at` lies within `r` of `p`.
 fn near(at: &[(f64, f64)], p: (f64, f64), r: f64) -> bool {
-    at.iter().any(|&(x, y)| (p.0 - x).hypot(p.1 - y) < r)
+    at.iter().any(|&(x, y)| within(p.0 - x, p.1 - y, r))
 }
 
 /// Whether detection `k`'s disc (radius `r`) overlaps that of a bead at `at` by over a pixel.
 fn overlaps(k: &Detection, at: (f64, f64), r: f64) -> bool {
-    (k.x - at.0).hypot(k.y - at.1) < 2.0 * r - 1.0
+    within(k.x - at.0, k.y - at.1, 2.0 * r - 1.0)
 }
 
 /// Centres of the detections of `kept` whose discs (radius `r`) overlap a bead at `at`:
@@ -1441,7 +1448,7 @@ fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64,
 /// Whether fit `m` lands at least the minimum separation from every detection of `kept`.
 fn lands_clear(kept: &[Detection], m: &TemplateFit, params: &DetectParams) -> bool {
     let clear = params.min_separation * params.diameter_px;
-    kept.iter().all(|k| (k.x - m.x).hypot(k.y - m.y) >= clear)
+    kept.iter().all(|k| !within(k.x - m.x, k.y - m.y, clear))
 }
 
 /// Least mass per disc pixel of a detection, as a share of the frame's median.

@@ -486,7 +486,7 @@ impl BeadTemplate {
                 && limits
                     .claimed
                     .iter()
-                    .any(|&(ox, oy)| (cx - ox).hypot(cy - oy) < limits.claimed_r_px)
+                    .any(|&(ox, oy)| crate::detect::within(cx - ox, cy - oy, limits.claimed_r_px))
             {
                 return Err(FitError::Claimed);
             }
