@@ -368,8 +368,8 @@ impl BeadTemplate {
                 }
                 // The disc's pixels on this row: |px − cx| ≤ √(r² − qy²).
                 let half_w = span2.sqrt();
-                let lo = ((cx - half_w).ceil() as i64).max(x0 - ri);
-                let hi = ((cx + half_w).floor() as i64).min(x0 + ri);
+                let lo = ceil_i64(cx - half_w).max(x0 - ri);
+                let hi = floor_i64(cx + half_w).min(x0 + ri);
                 if hi < lo {
                     continue;
                 }
@@ -503,6 +503,29 @@ impl BeadTemplate {
     }
 }
 
+/// `v.ceil() as i64` without the libm call the baseline x86-64 target makes of `ceil` (no
+/// SSE4.1 rounding instruction): two per disc row of every fit pass.
+#[inline(always)]
+fn ceil_i64(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) < v {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
+/// `v.floor() as i64`, as [`ceil_i64`].
+#[inline(always)]
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) > v {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// Solves a 4×4 symmetric positive system by Gaussian elimination with partial pivoting;
 /// `None` when singular.
 fn solve4(mut m: [[f64; 4]; 4], mut g: [f64; 4]) -> Option<[f64; 4]> {
@@ -528,4 +551,30 @@ fn solve4(mut m: [[f64; 4]; 4], mut g: [f64; 4]) -> Option<[f64; 4]> {
         x[row] = (g[row] - s) / m[row][row];
     }
     Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn integer_ceil_and_floor_match_the_library() {
+        for v in [
+            -2.5,
+            -2.0,
+            -1.5,
+            -0.5,
+            -0.0,
+            0.0,
+            0.25,
+            1.0,
+            1.5,
+            7.999,
+            1e15 + 0.5,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(super::ceil_i64(v), v.ceil() as i64, "ceil {v}");
+            assert_eq!(super::floor_i64(v), v.floor() as i64, "floor {v}");
+        }
+    }
 }
