@@ -56,6 +56,12 @@ pub struct Coupling {
     spread_at_step: Option<u64>,
     #[serde(skip)]
     spread_grid: Option<PipeGrid>,
+    /// Threads that read the cells at an exchange (1 or 2; not serialized: set by the run).
+    #[serde(skip)]
+    pub(crate) read_threads: usize,
+    /// Fewest cells per thread worth a second reading thread ([`MIN_CELLS_PER_THREAD`]).
+    #[serde(skip)]
+    read_split_min: usize,
 }
 
 /// The next exchange's void fraction, spread by the DEM's thread once its steps are done and
@@ -147,7 +153,7 @@ struct CellReadings {
 }
 
 /// What a sphere reads from one cell.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct CellReading {
     /// Interstitial velocity (m/s).
     velocity: Vector3<f64>,
@@ -155,6 +161,62 @@ struct CellReading {
     pressure_gradient: Vector3<f64>,
     /// C Du/Dt + ν∇²u (m/s²).
     acceleration: Vector3<f64>,
+}
+
+/// Below this many cells per thread a second thread costs more than it saves.
+const MIN_CELLS_PER_THREAD: usize = 2000;
+
+/// What reading the fluid at a cell needs (shared by the threads that read).
+struct CellRead<'a> {
+    flow: &'a Flow,
+    /// Cell velocities now and at the previous exchange (empty when neither force acts, or
+    /// before the first exchange).
+    now: &'a [[f64; 3]],
+    prev: &'a [[f64; 3]],
+    added_mass: f64,
+    viscous_force: bool,
+    accelerations: bool,
+}
+
+impl CellRead<'_> {
+    /// The readings of `cells` into `at`, whose index 0 is cell `offset`.
+    fn fill(&self, cells: &[u32], at: &mut [CellReading], offset: usize) {
+        let flow = self.flow;
+        let (dt, nu) = (flow.params.dt_s, flow.params.nu_m2_s);
+        let have_prev = self.prev.len() == self.now.len();
+        for &c in cells {
+            let c = c as usize;
+            let (velocity, acceleration) = if self.accelerations {
+                let now = self.now;
+                let (adv, lap) = flow.advection_and_laplacian_at(now, c);
+                let material = [0, 1, 2].map(|i| {
+                    let ddt = if have_prev {
+                        (now[c][i] - self.prev[c][i]) / dt
+                    } else {
+                        0.0
+                    };
+                    ddt + adv[i]
+                });
+                let viscous = if self.viscous_force {
+                    lap.map(|v| nu * v)
+                } else {
+                    [0.0; 3]
+                };
+                (
+                    now[c],
+                    Vector3::from(material) * self.added_mass + Vector3::from(viscous),
+                )
+            } else {
+                // Neither force acts: no finite differences.
+                (flow.cell_velocity(c), Vector3::zeros())
+            };
+            at[c - offset] = CellReading {
+                velocity: Vector3::from(velocity),
+                pressure_gradient: Vector3::from(flow.pressure_gradient(c)),
+                acceleration,
+            };
+        }
+    }
 }
 
 impl Coupling {
@@ -189,6 +251,8 @@ impl Coupling {
             readings: CellReadings::default(),
             spread_at_step: None,
             spread_grid: None,
+            read_threads: 1,
+            read_split_min: MIN_CELLS_PER_THREAD,
         }
     }
 
@@ -351,39 +415,31 @@ impl Coupling {
         } else {
             Vec::new()
         };
-        let dt = self.flow.params.dt_s;
-        let nu = self.flow.params.nu_m2_s;
-        let have_prev = self.prev_cell_velocity.len() == now.len();
-        for &c in &r.cells {
-            let c = c as usize;
-            let (velocity, acceleration) = if accelerations {
-                let (adv, lap) = self.flow.advection_and_laplacian_at(&now, c);
-                let material = [0, 1, 2].map(|i| {
-                    let ddt = if have_prev {
-                        (now[c][i] - self.prev_cell_velocity[c][i]) / dt
-                    } else {
-                        0.0
-                    };
-                    ddt + adv[i]
-                });
-                let viscous = if self.viscous_force {
-                    lap.map(|v| nu * v)
-                } else {
-                    [0.0; 3]
-                };
-                (
-                    now[c],
-                    Vector3::from(material) * self.added_mass + Vector3::from(viscous),
-                )
-            } else {
-                // Neither force acts: no finite differences.
-                (self.flow.cell_velocity(c), Vector3::zeros())
-            };
-            r.at[c] = CellReading {
-                velocity: Vector3::from(velocity),
-                pressure_gradient: Vector3::from(self.flow.pressure_gradient(c)),
-                acceleration,
-            };
+        let read = CellRead {
+            flow: &self.flow,
+            now: &now,
+            prev: &self.prev_cell_velocity,
+            added_mass: self.added_mass,
+            viscous_force: self.viscous_force,
+            accelerations,
+        };
+        let cells = &r.cells;
+        if self.read_threads > 1 && cells.len() >= 2 * self.read_split_min.max(1) {
+            // Cells in grid order: the first half's readings lie below the second half's
+            // first cell, so the two halves write apart. Each cell's reading is computed
+            // alone, so the result does not depend on the split.
+            let (lo, hi) = cells.split_at(cells.len() / 2);
+            let (at_lo, at_hi) = r.at.split_at_mut(hi[0] as usize);
+            let offset = hi[0] as usize;
+            std::thread::scope(|scope| {
+                let other = scope.spawn(|| read.fill(hi, at_hi, offset));
+                read.fill(lo, at_lo, 0);
+                if let Err(panic) = other.join() {
+                    std::panic::resume_unwind(panic);
+                }
+            });
+        } else {
+            read.fill(cells, &mut r.at, 0);
         }
         if accelerations {
             self.prev_cell_velocity = now;
@@ -407,5 +463,42 @@ impl Coupling {
         let g = &self.flow.grid;
         let mean_bottom = self.flow.p[..g.per_layer].iter().sum::<f64>() / g.per_layer as f64;
         mean_bottom * self.rho_f * (g.layer_area_m2() / g.circle_area_m2())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::case_file::parse_case;
+    use crate::run::Simulation;
+
+    /// The cells read on two threads give the one thread's readings, bit for bit (the split
+    /// forced down to a few cells, so that a small case takes it).
+    #[test]
+    fn two_threads_read_the_cells_as_one() {
+        let case = "[pipe]\nlength_m = 0.1\n[particles]\nshape = \"duo\"\ncount = 12\n\
+            [cfd]\ncells_across = 7\n[time]\nsettle_s = 0.02\nend_s = 0.04\n";
+        let case = parse_case(case, "split.toml", &[]).unwrap();
+        let mut sim = Simulation::new(&case, 1).unwrap();
+        sim.advance(20_000);
+        let base = sim.fluid.clone().unwrap();
+        let read = |threads: usize| {
+            let mut c = base.clone();
+            c.read_threads = threads;
+            c.read_split_min = 4;
+            c.read_cells();
+            c
+        };
+        let (one, two) = (read(1), read(2));
+        assert!(
+            one.readings.cells.len() >= 8,
+            "{} cells",
+            one.readings.cells.len()
+        );
+        assert_eq!(one.readings.cells, two.readings.cells);
+        for &c in &one.readings.cells {
+            let c = c as usize;
+            assert_eq!(one.readings.at[c], two.readings.at[c], "cell {c}");
+        }
+        assert_eq!(one.prev_cell_velocity, two.prev_cell_velocity);
     }
 }
