@@ -59,8 +59,9 @@ pub struct Coupling {
     /// Threads that read the cells at an exchange (1 or 2; not serialized: set by the run).
     #[serde(skip)]
     pub(crate) read_threads: usize,
-    /// Fewest cells per thread worth a second reading thread ([`MIN_CELLS_PER_THREAD`]).
-    #[serde(skip)]
+    /// Fewest cells per thread worth a second reading thread ([`MIN_CELLS_PER_THREAD`]; a
+    /// checkpoint restores the default).
+    #[serde(skip, default = "min_cells_per_thread")]
     read_split_min: usize,
 }
 
@@ -165,6 +166,10 @@ struct CellReading {
 
 /// Below this many cells per thread a second thread costs more than it saves.
 const MIN_CELLS_PER_THREAD: usize = 2000;
+
+fn min_cells_per_thread() -> usize {
+    MIN_CELLS_PER_THREAD
+}
 
 /// What reading the fluid at a cell needs (shared by the threads that read).
 struct CellRead<'a> {
