@@ -147,8 +147,10 @@ struct Pass {
 }
 
 impl LaneSums {
+    /// One chunk's terms; `TUKEY` is the pass's weight (else Huber), a constant so that each
+    /// pass's loop computes only its own weight.
     #[inline(always)]
-    fn add(&mut self, k: &Chunk, p: &Pass) {
+    fn add<const TUKEY: bool>(&mut self, k: &Chunk, p: &Pass) {
         let inv_step = (1.0 / STEP) as f32;
         for l in 0..LANES {
             let (ta, tb, tc, td) = (k.ta[l], k.tb[l], k.tc[l], k.td[l]);
@@ -158,7 +160,7 @@ impl LaneSums {
             let res = k.img[l] - (p.gain * t + p.offset);
             let e = res.abs();
             let on = k.on[l];
-            let wgt = if p.tukey {
+            let wgt = if TUKEY {
                 let q = 1.0 - (e / p.c) * (e / p.c);
                 if e < p.c {
                     q * q
@@ -450,7 +452,11 @@ impl BeadTemplate {
                             }
                         }
                     }
-                    acc.add(&k, &pass);
+                    if pass.tukey {
+                        acc.add::<true>(&k, &pass);
+                    } else {
+                        acc.add::<false>(&k, &pass);
+                    }
                     base += LANES as i64;
                 }
             }
