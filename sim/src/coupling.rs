@@ -56,9 +56,6 @@ pub struct Coupling {
     spread_at_step: Option<u64>,
     #[serde(skip)]
     spread_grid: Option<PipeGrid>,
-    /// Threads that read the cells at an exchange (1 or 2; not serialized: set by the run).
-    #[serde(skip)]
-    pub(crate) read_threads: usize,
     /// Fewest cells per thread worth a second reading thread ([`MIN_CELLS_PER_THREAD`]; a
     /// checkpoint restores the default).
     #[serde(skip, default = "min_cells_per_thread")]
@@ -256,7 +253,6 @@ impl Coupling {
             readings: CellReadings::default(),
             spread_at_step: None,
             spread_grid: None,
-            read_threads: 1,
             read_split_min: MIN_CELLS_PER_THREAD,
         }
     }
@@ -264,14 +260,20 @@ impl Coupling {
     /// One exchange: void fraction and drag to the fluid, one fluid step with inlet mean
     /// velocity `u_inlet`, fluid forces back to the spheres.
     pub fn exchange(&mut self, dem: &mut DemState, u_inlet: f64) {
-        let input = self.forces_from_flow(dem, u_inlet);
+        let input = self.forces_from_flow(dem, u_inlet, 1);
         self.fluid_step(input, false).0.run();
     }
 
     /// The spheres' half of an exchange: their void fraction, and the fluid forces on them
     /// from the current flow (CFDEM's sequence: before the fluid step), applied to `dem` and
-    /// held; returns what the fluid step takes.
-    pub fn forces_from_flow(&mut self, dem: &mut DemState, u_inlet: f64) -> FlowInput {
+    /// held; returns what the fluid step takes. `threads` (1 or 2) read the flow at the
+    /// spheres' cells: the same readings either way.
+    pub fn forces_from_flow(
+        &mut self,
+        dem: &mut DemState,
+        u_inlet: f64,
+        threads: usize,
+    ) -> FlowInput {
         let s = &dem.spheres;
         let n = s.pos.len();
         let grid = &self.flow.grid;
@@ -286,7 +288,7 @@ impl Coupling {
         self.held.beta.resize(n, 0.0);
         self.held.u_fluid.resize(n, Vector3::zeros());
         self.held.static_force.resize(n, Vector3::zeros());
-        self.read_cells();
+        self.read_cells(threads);
         let readings = &self.readings.at;
         for k in 0..n {
             let cells = self.void_fraction.cells_of(k);
@@ -393,8 +395,9 @@ impl Coupling {
     /// `readings.cells`, and what they read there into `readings.at`: the velocity, the
     /// pressure gradient, and C Du/Dt + ν∇²u, with the material acceleration Du/Dt = ∂u/∂t +
     /// (u·∇)u since the previous exchange and the viscous acceleration ν∇²u (0 when its force
-    /// is off). Keeps the cell velocities for the next exchange's ∂u/∂t.
-    fn read_cells(&mut self) {
+    /// is off), on `threads` threads (1 or 2). Keeps the cell velocities for the next
+    /// exchange's ∂u/∂t.
+    fn read_cells(&mut self, threads: usize) {
         let ncell = self.flow.grid.len();
         let r = &mut self.readings;
         r.at.resize(ncell, CellReading::default());
@@ -429,7 +432,7 @@ impl Coupling {
             accelerations,
         };
         let cells = &r.cells;
-        if self.read_threads > 1 && cells.len() >= 2 * self.read_split_min.max(1) {
+        if threads > 1 && cells.len() >= 2 * self.read_split_min.max(1) {
             // Cells in grid order: the first half's readings lie below the second half's
             // first cell, so the two halves write apart. Each cell's reading is computed
             // alone, so the result does not depend on the split.
@@ -488,9 +491,8 @@ mod tests {
         let base = sim.fluid.clone().unwrap();
         let read = |threads: usize| {
             let mut c = base.clone();
-            c.read_threads = threads;
             c.read_split_min = 4;
-            c.read_cells();
+            c.read_cells(threads);
             c
         };
         let (one, two) = (read(1), read(2));

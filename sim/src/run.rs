@@ -322,8 +322,8 @@ impl Simulation {
             let start = Instant::now();
             // The fluid's thread is idle while the exchange reads the new flow: it reads half
             // the cells (the same readings as one thread, cell by cell).
-            fluid.read_threads = if self.fluid_thread { 2 } else { 1 };
-            let input = fluid.forces_from_flow(&mut self.dem, u_in);
+            let read_threads = if self.fluid_thread { 2 } else { 1 };
+            let input = fluid.forces_from_flow(&mut self.dem, u_in, read_threads);
             let forces_s = start.elapsed().as_secs_f64();
             // Beside a running fluid step, the DEM's thread also spreads the spheres for the
             // next exchange when its steps end there.
