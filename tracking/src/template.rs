@@ -416,22 +416,11 @@ impl BeadTemplate {
                         td: [0.0; LANES],
                         on: [0.0; LANES],
                     };
-                    let b0 = base as usize;
-                    if len == LANES {
-                        // A whole chunk: fixed-size copies compile to vector loads (a
-                        // slice copy of run-time length is a call to memcpy).
-                        k.img.copy_from_slice(&row[b0..b0 + LANES]);
-                        k.ta.copy_from_slice(&a_run[o..o + LANES]);
-                        k.tb.copy_from_slice(&b_run[o..o + LANES]);
-                        k.tc.copy_from_slice(&c_run[o..o + LANES]);
-                        k.td.copy_from_slice(&d_run[o..o + LANES]);
-                    } else {
-                        k.img[..len].copy_from_slice(&row[b0..b0 + len]);
-                        k.ta[..len].copy_from_slice(&a_run[o..o + len]);
-                        k.tb[..len].copy_from_slice(&b_run[o..o + len]);
-                        k.tc[..len].copy_from_slice(&c_run[o..o + len]);
-                        k.td[..len].copy_from_slice(&d_run[o..o + len]);
-                    }
+                    load_lanes(&mut k.img, &row[base as usize..], len);
+                    load_lanes(&mut k.ta, &a_run[o..], len);
+                    load_lanes(&mut k.tb, &b_run[o..], len);
+                    load_lanes(&mut k.tc, &c_run[o..], len);
+                    load_lanes(&mut k.td, &d_run[o..], len);
                     let odd = ((base + py) & 1) as usize;
                     for (l, on) in k.on[..len].iter_mut().enumerate() {
                         *on = if sparse && (l + odd) & 1 == 1 {
@@ -506,6 +495,17 @@ impl BeadTemplate {
             match_fraction: inliers as f64 / disc.max(1) as f64,
             gain: a,
         })
+    }
+}
+
+/// The first `len` (≤ [`LANES`]) values of `src` into `lanes`. A whole chunk is copied at
+/// fixed size, which compiles to vector loads (a copy of run-time length calls memcpy).
+#[inline(always)]
+fn load_lanes(lanes: &mut [f32; LANES], src: &[f32], len: usize) {
+    if len == LANES {
+        lanes.copy_from_slice(&src[..LANES]);
+    } else {
+        lanes[..len].copy_from_slice(&src[..len]);
     }
 }
 
