@@ -142,6 +142,9 @@ pub struct DemState {
     /// m* = m_i m_j / (m_i + m_j) of each listed pair (kg), refreshed with the list.
     #[serde(skip)]
     pair_m_eff: Vec<f64>,
+    /// Spheres within reach of a wall until the next neighbour rebuild (ascending).
+    #[serde(skip)]
+    wall_reach: WallReach,
     /// Worker threads when `params.threads > 1` (started again after a resume).
     #[serde(skip)]
     team: Option<Arc<SpinTeam>>,
@@ -173,6 +176,7 @@ impl DemState {
             scratch: Vec::new(),
             sphere_mass: Vec::new(),
             pair_m_eff: Vec::new(),
+            wall_reach: WallReach::default(),
             team: None,
             wall_force_sum: [Vector3::zeros(); WALLS],
             wall_force_steps: 0,
@@ -510,14 +514,15 @@ impl DemState {
         if self.pair_m_eff.len() != self.neighbors.partner.len() {
             self.refresh_pair_m_eff();
         }
+        self.wall_reach.refresh(
+            self.neighbors.builds,
+            &self.params.walls,
+            &self.spheres,
+            self.params.skin_m,
+        );
         let threads = self.params.threads.max(1);
         if self.scratch.len() != threads {
             self.scratch = vec![ForceScratch::default(); threads];
-        }
-        for buf in &mut self.scratch {
-            buf.acc.clear();
-            buf.acc.resize(n, (Vector3::zeros(), Vector3::zeros()));
-            buf.wall_force = [Vector3::zeros(); WALLS];
         }
         // Split spheres into `threads` ranges with about equal numbers of pairs.
         let nl = &mut self.neighbors;
@@ -546,6 +551,7 @@ impl DemState {
             vel: &self.spheres.vel,
             start: &nl.start,
             partner: &nl.partner,
+            wall_reach: &self.wall_reach.spheres,
         };
         // Hand each worker its own slices of pair and wall histories.
         let mut shear_rest: &mut [Vector3<f64>] = &mut nl.shear;
@@ -1157,6 +1163,33 @@ fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
     out
 }
 
+/// The spheres the force loop checks against the walls: those that could touch one before
+/// the next neighbour rebuild (a sphere moves less than half the skin between rebuilds; the
+/// margin is the whole skin). About half of a settled bed in the pipe.
+#[derive(Debug, Clone, Default)]
+struct WallReach {
+    spheres: Vec<u32>,
+    /// The neighbour build, walls and sphere count the list was made for.
+    made_for: Option<(u64, PipeWalls, usize)>,
+}
+
+impl WallReach {
+    /// Lists the spheres again when the neighbour list or the walls changed.
+    fn refresh(&mut self, build: u64, walls: &PipeWalls, spheres: &Spheres, margin_m: f64) {
+        let key = Some((build, *walls, spheres.pos.len()));
+        if self.made_for == key {
+            return;
+        }
+        self.spheres.clear();
+        self.spheres.extend(
+            (0..spheres.pos.len())
+                .filter(|&i| walls.within_reach(&spheres.pos[i], spheres.radius[i], margin_m))
+                .map(|i| i as u32),
+        );
+        self.made_for = key;
+    }
+}
+
 /// Per-thread buffers of the force loop, reused every step. Aligned to two cache lines so
 /// that one worker's pushes (which write the Vec lengths here) do not evict the line of the
 /// next worker's buffer: false sharing doubled the force loop's cost on two threads.
@@ -1190,6 +1223,8 @@ struct ForceContext<'a> {
     vel: &'a [Vector3<f64>],
     start: &'a [usize],
     partner: &'a [u32],
+    /// Spheres within reach of a wall (ascending).
+    wall_reach: &'a [u32],
 }
 
 impl ForceContext<'_> {
@@ -1205,6 +1240,11 @@ impl ForceContext<'_> {
         sc: &mut ForceScratch,
     ) {
         let dt = self.params.dt_s;
+        // Each worker clears its own buffer: its lines stay in that core's cache.
+        sc.acc.clear();
+        sc.acc
+            .resize(self.pos.len(), (Vector3::zeros(), Vector3::zeros()));
+        sc.wall_force = [Vector3::zeros(); WALLS];
         let pair_base = self.start[lo];
         let batch = &mut sc.batch;
         batch.clear();
@@ -1245,7 +1285,14 @@ impl ForceContext<'_> {
         let walls_from = batch.pad();
         batch.pair_geometry(0..walls_from);
         let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
-        for i in lo..hi {
+        // Only spheres within reach can touch a wall; the others' histories are zero.
+        let reach = self.wall_reach;
+        let (r0, r1) = (
+            reach.partition_point(|&i| (i as usize) < lo),
+            reach.partition_point(|&i| (i as usize) < hi),
+        );
+        for &i in &reach[r0..r1] {
+            let i = i as usize;
             let (pi, ri) = (self.pos[i], self.radius[i]);
             let hist = &mut wall_shear[i - lo];
             let hits = self.params.walls.contacts(&pi, ri, &mut wall_hits);
