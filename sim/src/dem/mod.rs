@@ -514,11 +514,12 @@ impl DemState {
         if self.pair_m_eff.len() != self.neighbors.partner.len() {
             self.refresh_pair_m_eff();
         }
+        // The margin is the list's own skin, the one its rebuilds are judged by.
         self.wall_reach.refresh(
             self.neighbors.builds,
             &self.params.walls,
             &self.spheres,
-            self.params.skin_m,
+            self.neighbors.skin_m,
         );
         let threads = self.params.threads.max(1);
         if self.scratch.len() != threads {
