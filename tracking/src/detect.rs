@@ -383,14 +383,21 @@ impl Workspace {
         (weight_cap, both_ways): (Option<f32>, bool),
         threshold: f32,
     ) -> &[(f64, f64, f32)] {
-        self.con.fill(img, model);
-        self.vote(model, params, weight_cap, both_ways);
-        self.smooth(img.dim());
+        // The per-pixel passes on AVX2 lanes where the CPU has them (the same rounding).
+        crate::simd::on_avx2(
+            #[inline(always)]
+            || {
+                self.con.fill(img, model);
+                self.vote(model, params, weight_cap, both_ways);
+                self.smooth(img.dim());
+            },
+        );
         self.peaks(img.dim(), params, threshold);
         &self.cands
     }
 
     /// Gradient voting (on the contrast plane) into the half-resolution accumulator.
+    #[inline(always)]
     fn vote(
         &mut self,
         model: &BeadModel,
@@ -459,6 +466,7 @@ impl Workspace {
 
     /// Separable binomial [1 4 6 4 1]/6 on the accumulator: unit weight at the centre, so a
     /// peak's value is about the bead's total vote, not a density.
+    #[inline(always)]
     fn smooth(&mut self, (h, w): (usize, usize)) {
         let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
         self.tmp.clear();
@@ -957,6 +965,7 @@ struct Contrast {
 }
 
 impl Contrast {
+    #[inline(always)]
     fn fill(&mut self, img: &Array2<f32>, model: &BeadModel) {
         let (h, w) = img.dim();
         (self.w, self.h) = (w, h);

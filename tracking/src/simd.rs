@@ -10,7 +10,11 @@ unsafe fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// `f()`, compiled for AVX2 where the CPU has it (`f` should inline its lane loop).
+/// `f()`, compiled for AVX2 where the CPU has it. Pass an `#[inline(always)]` closure whose
+/// lane loop is `#[inline(always)]` too: a closure left to the inliner was kept as a function
+/// of its own, built for the baseline, and the template fit ran on 128-bit halves for weeks
+/// unnoticed (its AVX2 wrapper held 13 instructions; with the attribute, 1.3× the tracker's
+/// speed on one thread).
 #[inline(always)]
 pub fn on_avx2<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]

@@ -301,7 +301,10 @@ impl BeadTemplate {
         noise: f32,
         limits: &FitLimits,
     ) -> Result<TemplateFit, FitError> {
-        crate::simd::on_avx2(|| self.fit_lanes(img, start, noise, limits))
+        crate::simd::on_avx2(
+            #[inline(always)]
+            || self.fit_lanes(img, start, noise, limits),
+        )
     }
 
     /// [`BeadTemplate::fit`]'s body, inlined into the AVX2 build of [`crate::simd::on_avx2`].
