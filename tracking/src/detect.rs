@@ -1176,6 +1176,8 @@ impl Workspace {
         let mut whole: Vec<(f64, f64)> = Vec::new();
         let claimed_r_px = CLAIMED * params.diameter_px;
         let inside_whole_px = INSIDE_WHOLE * params.diameter_px;
+        let (weak_vote, weak_inside_px) =
+            (WEAK_VOTE * model.vote_ref, WEAK_INSIDE * params.diameter_px);
         let diverged_near_px = DIVERGED_NEAR * params.diameter_px;
         let no_rim_need = params.min_match + NO_RIM_MATCH;
         let mut found: Vec<(Detection, f32)> = Vec::new();
@@ -1187,7 +1189,9 @@ impl Workspace {
             };
             // A bead centred this close to one seen whole would be hidden on more than half
             // its disc (its fit would only slide onto the nearer bead): not fitted.
-            if near(&whole, (x, y), inside_whole_px) {
+            if near(&whole, (x, y), inside_whole_px)
+                || (v < weak_vote && near(&claimed, (x, y), weak_inside_px))
+            {
                 continue;
             }
             let limits = FitLimits {
@@ -1399,9 +1403,11 @@ impl Workspace {
         let mut orphans: Vec<(f64, f64, f32)> = cands
             .iter()
             .copied()
-            .filter(|&(x, y, _)| {
-                kept.iter()
-                    .all(|k| !within(k.x - x, k.y - y, ORPHAN_CLEAR * params.diameter_px))
+            .filter(|&(x, y, v)| {
+                v >= ORPHAN_MIN_VOTE * model.vote_ref
+                    && kept
+                        .iter()
+                        .all(|k| !within(k.x - x, k.y - y, ORPHAN_CLEAR * params.diameter_px))
             })
             .collect();
         orphans.sort_by(|a, b| b.2.total_cmp(&a.2));
@@ -1474,12 +1480,25 @@ const CLAIMED: f64 = 0.15;
 /// a bead centred there would be hidden on more than 55 % of its disc (0.4 d: 50 %).
 const INSIDE_WHOLE: f64 = 0.35;
 
+/// A vote weaker than this share of the reference vote ...
+const WEAK_VOTE: f32 = 0.2;
+
+/// ... is not fitted this close (diameters) to a bead already placed: on the high-speed
+/// benchmark such fits (a sixth of the frame's) found a bead once in 400 (a bead centred
+/// there is mostly hidden).
+const WEAK_INSIDE: f64 = 0.45;
+
 /// A template fit from a vote that diverged this close (diameters) to a bead already placed
 /// gets no outline fit (the gap between touching beads lies at 0.5–0.58 d from them).
 const DIVERGED_NEAR: f64 = 0.5;
 
-/// A vote peak this far (in diameters) from every detection gets a second chance.
+/// A vote peak this far (in diameters) from every detection gets a second chance ...
 const ORPHAN_CLEAR: f64 = 0.35;
+
+/// ... when it holds at least this share of the reference vote: on the high-speed benchmark
+/// every bead a second chance found had ≥ 0.21, and 96 % of its fits (a quarter of the
+/// frame's) were on weaker votes, none of which found a bead.
+const ORPHAN_MIN_VOTE: f32 = 0.2;
 
 /// Detects the beads of one frame with fresh buffers (see [`Workspace::detect`] to reuse them).
 pub fn detect(img: &Array2<f32>, model: &BeadModel, params: &DetectParams) -> Vec<Detection> {
