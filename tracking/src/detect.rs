@@ -1231,6 +1231,9 @@ impl Workspace {
                 // bead by the outline fit (which costs three template fits), and that bead
                 // was nearly always found again from another vote.
                 Err(FitError::Diverged) if near(&claimed, (x, y), diverged_near_px) => None,
+                // Nor does a weak vote whose fit diverged or ran off: on the high-speed
+                // benchmark 20 such outline fits a frame found nothing.
+                Err(_) if v < weak_vote => None,
                 _ => self.refine(&con, model, params, (x, y)).and_then(|rim| {
                     let m = match fit_from((rim.x, rim.y)) {
                         Ok(m) => m,
