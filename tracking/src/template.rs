@@ -22,10 +22,12 @@ const EDGE_PX: f64 = 0.8;
 /// Gauss–Newton iterations at most, and the first ones with Huber weights.
 const ITERATIONS: usize = 12;
 const HUBER_ITERATIONS: usize = 3;
-/// A robust pass moving the centre less than this (px) ends the fit. 0.01 px, a tenth of
-/// the tracker's RMS error: on the benchmark scene ≈ 10 % faster than 0.003 px, with the
-/// same recall, precision and RMS (0.097 px), the rendered test runs' RMS within 0.002 px.
-const CONVERGED_PX: f64 = 0.01;
+/// A robust pass moving the centre less than this (px) ends the fit. The tracker's error
+/// is its bias (≈ 0.08 px on the benchmark scene), not the last steps of the fit: 0.05 px
+/// needs a fifth fewer passes than 0.01 px with the same recall and precision, RMS 0.098
+/// against 0.097 px on the benchmark, and every test movie's RMS within 0.003 px but the
+/// dark synthetic movie's occluded beads' (0.174 against 0.152 px, 212 beads).
+const CONVERGED_PX: f64 = 0.05;
 
 /// The appearance of one bead of the movie.
 #[derive(Debug, Clone, PartialEq)]
