@@ -1,32 +1,84 @@
-//! Times the whole in-memory tracker (model, detection, linking, velocities) on a directory
-//! of PNG frames, on the current rayon pool.
+//! ms per frame of the tracker on a folder of PNG frames of the benchmark scene (as written by
+//! `cargo bench -p fluidbed-tracking --bench track_vs_trackpy -- --out DIR`), best of a few
+//! rounds on the current rayon pool (`RAYON_NUM_THREADS=1` for one thread).
+//!
+//! - `detect`: the detection alone, frame by frame, with a hash of every detection — to check
+//!   that an optimisation leaves the detections bit-for-bit the same;
+//! - `track`: the whole in-memory tracker (model, detection, linking, velocities).
+//!
+//! `cargo run --release -p fluidbed-tracking --example track_timing -- detect|track FRAMES_DIR
+//! [FRAMES] [ROUNDS]`
+
 #[path = "../tests/support/mod.rs"]
 mod support;
+
 use fluidbed_tracking::camera::Polarity;
+use fluidbed_tracking::detect::{BeadModel, Workspace};
 use fluidbed_tracking::tracker::{run_in_memory, TrackerConfig};
 use ndarray::Array2;
 use std::path::PathBuf;
 use std::time::Instant;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let dir = PathBuf::from(&args[1]);
+    let usage = "usage: track_timing detect|track FRAMES_DIR [FRAMES] [ROUNDS]";
+    let mode = args.get(1).expect(usage).as_str();
+    let dir = PathBuf::from(args.get(2).expect(usage));
+    let count: usize = args.get(3).map_or(60, |s| s.parse().expect(usage));
+    let rounds: usize = args.get(4).map_or(3, |s| s.parse().expect(usage));
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("frames folder")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    files.sort();
+    let frames: Vec<Array2<f32>> = files
+        .iter()
+        .take(count)
+        .map(|f| {
+            let img = image::open(f).expect("png").to_luma32f();
+            let (w, h) = (img.width() as usize, img.height() as usize);
+            Array2::from_shape_vec((h, w), img.into_raw()).expect("shape")
+        })
+        .collect();
+    // The benchmark's scene, for its camera.
     let mut spec = support::SceneSpec::high_speed(Polarity::Bright);
-    spec.frames = 200;
     spec.bed_len_px = 760.0;
     spec.free = 10;
-    let cam = support::Scene::new(spec).camera.clone();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
-    files.sort();
-    let frames: Vec<Array2<f32>> = files.iter().map(|f| {
-        let img = image::open(f).unwrap().to_luma32f();
-        let (w, h) = (img.width() as usize, img.height() as usize);
-        Array2::from_shape_vec((h, w), img.into_raw()).unwrap()
-    }).collect();
-    let cfg = TrackerConfig::new(cam);
-    for _ in 0..3 {
+    let cfg = TrackerConfig::new(support::Scene::new(spec).camera.clone());
+    let mut best = f64::INFINITY;
+    let mut summary = String::new();
+    for _ in 0..rounds {
         let t = Instant::now();
-        let r = run_in_memory(frames.iter().enumerate(), &cfg).unwrap();
-        let s = t.elapsed().as_secs_f64();
-        println!("{:.2} ms/frame, {} rows", s * 1e3 / frames.len() as f64, r.rows.len());
+        summary = match mode {
+            "detect" => {
+                let sample: Vec<&Array2<f32>> = frames.iter().take(8).collect();
+                let model = BeadModel::estimate(&sample, None, true, &cfg.detect).expect("model");
+                let t_model = t.elapsed();
+                let mut ws = Workspace::default();
+                let (mut n, mut hash) = (0usize, 0xcbf2_9ce4_8422_2325_u64);
+                for frame in &frames {
+                    for d in ws.detect(frame, &model, &cfg.detect) {
+                        n += 1;
+                        hash = hash.wrapping_mul(0x0100_0000_01b3)
+                            ^ d.x.to_bits()
+                            ^ d.y.to_bits().rotate_left(17);
+                    }
+                }
+                best = best.min((t.elapsed() - t_model).as_secs_f64());
+                format!(
+                    "{n} detections, hash {hash:016x}; the model took {:.0} ms",
+                    t_model.as_secs_f64() * 1e3
+                )
+            }
+            "track" => {
+                let out = run_in_memory(frames.iter().enumerate(), &cfg).expect("frames");
+                best = best.min(t.elapsed().as_secs_f64());
+                format!("{} rows", out.rows.len())
+            }
+            _ => panic!("{usage}"),
+        };
     }
+    let ms = best * 1e3 / frames.len().max(1) as f64;
+    println!("{mode}: {ms:.2} ms/frame (best of {rounds}), {summary}");
 }
