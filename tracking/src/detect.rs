@@ -232,14 +232,18 @@ impl BeadModel {
             .collect();
         let mut t = BeadTemplate::build(frames, &centres, self.rim_radius)?;
         for _ in 0..2 {
-            for (f, cs) in frames.iter().zip(centres.iter_mut()) {
-                *cs = cs
-                    .iter()
-                    .filter_map(|&c| t.fit(f, c, self.noise, &FitLimits::moving(2.0)).ok())
-                    .filter(|m| m.match_fraction >= 0.9)
-                    .map(|m| (m.x, m.y))
-                    .collect();
-            }
+            // Frame by frame on the threads (each frame's fits are its own).
+            frames
+                .par_iter()
+                .zip(centres.par_iter_mut())
+                .for_each(|(f, cs)| {
+                    *cs = cs
+                        .iter()
+                        .filter_map(|&c| t.fit(f, c, self.noise, &FitLimits::moving(2.0)).ok())
+                        .filter(|m| m.match_fraction >= 0.9)
+                        .map(|m| (m.x, m.y))
+                        .collect();
+                });
             t = BeadTemplate::build(frames, &centres, self.rim_radius)?;
         }
         Some(t)

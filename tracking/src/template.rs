@@ -13,6 +13,7 @@
 //! lit bead behind), where an outline fit alone finds several circles.
 
 use ndarray::Array2;
+use rayon::prelude::*;
 
 /// Template grid step (px).
 const STEP: f64 = 0.5;
@@ -245,28 +246,31 @@ impl BeadTemplate {
         }
         let half_px = radius_px + 1.0;
         let n = (2.0 * half_px / STEP).round() as usize + 1;
+        // Row by row of the template on the threads (each value is its own median).
         let mut values = vec![0.0f32; n * n];
-        let mut column: Vec<f32> = Vec::with_capacity(count);
-        for j in 0..n {
-            for i in 0..n {
-                let (qx, qy) = (i as f64 * STEP - half_px, j as f64 * STEP - half_px);
-                if qx.hypot(qy) > radius_px + 0.5 {
-                    continue;
+        values.par_chunks_mut(n).enumerate().for_each_init(
+            || Vec::with_capacity(count),
+            |column: &mut Vec<f32>, (j, row)| {
+                for (i, value) in row.iter_mut().enumerate() {
+                    let (qx, qy) = (i as f64 * STEP - half_px, j as f64 * STEP - half_px);
+                    if qx.hypot(qy) > radius_px + 0.5 {
+                        continue;
+                    }
+                    column.clear();
+                    for (img, cs) in frames.iter().zip(centres) {
+                        column.extend(
+                            cs.iter()
+                                .filter_map(|&(cx, cy)| sample(img, cx + qx, cy + qy)),
+                        );
+                    }
+                    if column.is_empty() {
+                        continue;
+                    }
+                    let mid = column.len() / 2;
+                    *value = *column.select_nth_unstable_by(mid, f32::total_cmp).1;
                 }
-                column.clear();
-                for (img, cs) in frames.iter().zip(centres) {
-                    column.extend(
-                        cs.iter()
-                            .filter_map(|&(cx, cy)| sample(img, cx + qx, cy + qy)),
-                    );
-                }
-                if column.is_empty() {
-                    continue;
-                }
-                let mid = column.len() / 2;
-                values[j * n + i] = *column.select_nth_unstable_by(mid, f32::total_cmp).1;
-            }
-        }
+            },
+        );
         let mut inside: Vec<f32> = (0..n * n)
             .filter(|&k| {
                 let (i, j) = (k % n, k / n);
