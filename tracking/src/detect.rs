@@ -297,9 +297,9 @@ fn background_profile(frames: &[&Array2<f32>], polarity: Polarity, horizontal: b
         Polarity::Bright => 0.05,
         Polarity::Dark => 0.95,
     };
-    let mut buf = Vec::new();
     (0..lines)
-        .map(|t| {
+        .into_par_iter()
+        .map_init(Vec::new, |buf, t| {
             buf.clear();
             for f in frames {
                 if horizontal {
@@ -321,14 +321,14 @@ fn choose_polarity(
     noise: f32,
     params: &DetectParams,
 ) -> Polarity {
-    let mut ws = Workspace::default();
     // Peaks half a diameter apart: a ring of votes round a bead of the wrong sign must not
     // count as several beads.
     let params = &DetectParams {
         vote_separation: 0.5,
         ..params.clone()
     };
-    let score = |polarity: Polarity, ws: &mut Workspace| {
+    let score = |polarity: Polarity| {
+        let mut ws = Workspace::default();
         let model = BeadModel::untrained(frames, polarity, horizontal, noise, params);
         let floor = model.vote_floor(params);
         let mut total = 0.0f64;
@@ -343,8 +343,8 @@ fn choose_polarity(
         }
         total
     };
-    let bright = score(Polarity::Bright, &mut ws);
-    let dark = score(Polarity::Dark, &mut ws);
+    // The two scores on two threads (each its own workspace).
+    let (bright, dark) = rayon::join(|| score(Polarity::Bright), || score(Polarity::Dark));
     if dark > bright {
         Polarity::Dark
     } else {
