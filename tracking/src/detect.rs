@@ -1188,8 +1188,8 @@ impl Workspace {
         let mut not_gaps: Vec<(f64, f64, f32)> = Vec::with_capacity(cands.len());
         for &(x, y, v) in &cands {
             let Some(t) = &model.template else {
-                // Without a template (the model's own passes) a weak vote gets no outline fit
-                // either, as one whose template fit failed.
+                // Without a template (the model's own passes, or a movie too sparse to build
+                // one) a weak vote gets no outline fit either, as one whose template fit failed.
                 if v >= weak_vote {
                     found.extend(self.refine(&con, model, params, (x, y)).map(|d| (d, v)));
                 }
