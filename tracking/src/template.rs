@@ -403,6 +403,20 @@ impl BeadTemplate {
                     continue;
                 }
                 let row = &pix[py as usize * w..(py as usize + 1) * w];
+                // The first pass brings the disc's pixels in from the frame (which does not fit
+                // the core's cache): ask for the row two ahead while this one is summed.
+                #[cfg(target_arch = "x86_64")]
+                if it == 0 {
+                    let ahead = (py as usize + 2) * w + lo as usize;
+                    for a in (ahead..ahead + (hi - lo) as usize + 1).step_by(16) {
+                        // SAFETY: a prefetch only hints the cache; it never faults.
+                        unsafe {
+                            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                                pix.as_ptr().wrapping_add(a) as *const i8,
+                            );
+                        }
+                    }
+                }
                 let v = 2 * py + iv0;
                 let t_row = |phase: usize, v: i64, col: i64| {
                     let start = (v * half_n + col) as usize;
