@@ -17,7 +17,6 @@ mod support;
 
 use fluidbed_tracking::camera::Polarity;
 use fluidbed_tracking::tracker::{run_in_memory, TrackerConfig};
-use ndarray::Array2;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use support::{obs_of_rows, score, Obs, Scene, SceneSpec};
@@ -69,22 +68,6 @@ fn opts() -> Opts {
     o
 }
 
-fn load_frames(dir: &Path) -> Vec<Array2<f32>> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .expect("frames dir")
-        .map(|e| e.expect("entry").path())
-        .collect();
-    files.sort();
-    files
-        .iter()
-        .map(|f| {
-            let img = image::open(f).expect("png").to_luma32f();
-            let (w, h) = (img.width() as usize, img.height() as usize);
-            Array2::from_shape_vec((h, w), img.into_raw()).expect("shape")
-        })
-        .collect()
-}
-
 #[derive(serde::Deserialize)]
 struct TpRow {
     frame: usize,
@@ -103,10 +86,8 @@ fn main() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let out = o.out.clone().unwrap_or_else(|| tmp.path().to_path_buf());
     let frames_dir = out.join("frames");
-    let mut spec = SceneSpec::high_speed(o.polarity);
+    let mut spec = SceneSpec::benchmark(o.polarity);
     spec.frames = o.frames;
-    spec.bed_len_px = 760.0;
-    spec.free = 10;
     let scene = Scene::new(spec);
     let (w, h) = (scene.camera.width_px, scene.camera.height_px);
     eprintln!(
@@ -130,7 +111,7 @@ fn main() {
         }
         std::fs::write(out.join("truth.csv"), csv).expect("truth.csv");
     }
-    let frames = load_frames(&frames_dir);
+    let frames = support::read_png_frames(&frames_dir);
     let per_frame = truth.iter().filter(|t| t.visible >= 0.5).count() as f64 / o.frames as f64;
     let cfg = TrackerConfig::new(scene.camera.clone());
     let d = scene.diameter_px();

@@ -26,25 +26,10 @@ fn main() {
     let dir = PathBuf::from(args.get(2).expect(usage));
     let count: usize = args.get(3).map_or(60, |s| s.parse().expect(usage));
     let rounds: usize = args.get(4).map_or(3, |s| s.parse().expect(usage));
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("frames folder")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "png"))
-        .collect();
-    files.sort();
-    let frames: Vec<Array2<f32>> = files
-        .iter()
-        .take(count)
-        .map(|f| {
-            let img = image::open(f).expect("png").to_luma32f();
-            let (w, h) = (img.width() as usize, img.height() as usize);
-            Array2::from_shape_vec((h, w), img.into_raw()).expect("shape")
-        })
-        .collect();
+    let mut frames = support::read_png_frames(&dir);
+    frames.truncate(count);
     // The benchmark's scene, for its camera.
-    let mut spec = support::SceneSpec::high_speed(Polarity::Bright);
-    spec.bed_len_px = 760.0;
-    spec.free = 10;
+    let spec = support::SceneSpec::benchmark(Polarity::Bright);
     let cfg = TrackerConfig::new(support::Scene::new(spec).camera.clone());
     let mut best = f64::INFINITY;
     let mut summary = String::new();

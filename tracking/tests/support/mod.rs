@@ -123,6 +123,16 @@ impl SceneSpec {
         }
     }
 
+    /// The trackpy benchmark's scene (`benches/track_vs_trackpy.rs`): the high-speed bed,
+    /// longer and with more free beads (≈ 110 beads ≥ 50 % visible per frame).
+    pub fn benchmark(polarity: Polarity) -> Self {
+        SceneSpec {
+            bed_len_px: 760.0,
+            free: 10,
+            ..SceneSpec::high_speed(polarity)
+        }
+    }
+
     /// The conventional camera (≈ 22 px beads, 60 Hz, so larger steps per frame).
     pub fn conventional(polarity: Polarity) -> Self {
         SceneSpec {
@@ -677,6 +687,24 @@ pub fn write_png_frames(dir: &std::path::Path, frames: &[Array2<f32>]) {
         )
         .expect("png");
     }
+}
+
+/// The `*.png` frames of `dir` in name order as 0–1 grey (what [`write_png_frames`] wrote).
+pub fn read_png_frames(dir: &std::path::Path) -> Vec<Array2<f32>> {
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
+        .expect("frames dir")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let img = image::open(f).expect("png").to_luma32f();
+            let (w, h) = (img.width() as usize, img.height() as usize);
+            Array2::from_shape_vec((h, w), img.into_raw()).expect("shape")
+        })
+        .collect()
 }
 
 /// Writes frames as a Motion-JPEG AVI (RIFF, one video stream, idx1 index), the container
