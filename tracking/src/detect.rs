@@ -1415,7 +1415,7 @@ impl Workspace {
             .iter()
             .copied()
             .filter(|&(x, y, v)| {
-                v >= ORPHAN_MIN_VOTE * model.vote_ref
+                v >= WEAK_VOTE * model.vote_ref
                     && kept
                         .iter()
                         .all(|k| !within(k.x - x, k.y - y, ORPHAN_CLEAR * params.diameter_px))
@@ -1491,10 +1491,13 @@ const CLAIMED: f64 = 0.15;
 /// a bead centred there would be hidden on more than 55 % of its disc (0.4 d: 50 %).
 const INSIDE_WHOLE: f64 = 0.35;
 
-/// A vote weaker than this share of the reference vote ...
+/// A vote weaker than this share of the reference vote is weak: it gets no outline fit after
+/// a failed template fit and no second chance (on the high-speed benchmark every bead a second
+/// chance found had ≥ 0.21, and 96 % of its fits, a quarter of the frame's, were on weaker
+/// votes, none of which found a bead) ...
 const WEAK_VOTE: f32 = 0.2;
 
-/// ... is not fitted this close (diameters) to a bead already placed: on the high-speed
+/// ... and is not fitted this close (diameters) to a bead already placed: on the high-speed
 /// benchmark such fits (a sixth of the frame's) found a bead once in 400 (a bead centred
 /// there is mostly hidden).
 const WEAK_INSIDE: f64 = 0.45;
@@ -1503,13 +1506,9 @@ const WEAK_INSIDE: f64 = 0.45;
 /// gets no outline fit (the gap between touching beads lies at 0.5–0.58 d from them).
 const DIVERGED_NEAR: f64 = 0.5;
 
-/// A vote peak this far (in diameters) from every detection gets a second chance ...
+/// A vote peak this far (in diameters) from every detection gets a second chance, unless it
+/// is weak ([`WEAK_VOTE`]).
 const ORPHAN_CLEAR: f64 = 0.35;
-
-/// ... when it holds at least this share of the reference vote: on the high-speed benchmark
-/// every bead a second chance found had ≥ 0.21, and 96 % of its fits (a quarter of the
-/// frame's) were on weaker votes, none of which found a bead.
-const ORPHAN_MIN_VOTE: f32 = 0.2;
 
 /// Detects the beads of one frame with fresh buffers (see [`Workspace::detect`] to reuse them).
 pub fn detect(img: &Array2<f32>, model: &BeadModel, params: &DetectParams) -> Vec<Detection> {
