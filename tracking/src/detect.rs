@@ -371,7 +371,9 @@ pub struct Workspace {
     edges: Vec<(usize, f64, f64, f64)>,
     scratch: ConsensusScratch,
     ray_c: Vec<(f64, f64)>,
-    disc: Vec<(i32, i32)>,
+    /// The rows of the disc of radius `disc_r` (px) for [`Workspace::disc_mass`]: (dy, s),
+    /// the pixels dx = −s..=s with dx² + dy² ≤ r².
+    disc_rows: Vec<(i32, i32)>,
     disc_r: f64,
 }
 
@@ -388,7 +390,7 @@ impl Workspace {
         threshold: f32,
     ) -> &[(f64, f64, f32)] {
         // The per-pixel passes on AVX2 lanes where the CPU has them (the same rounding).
-        crate::simd::on_avx2(
+        crate::simd::on_avx512(
             #[inline(always)]
             || {
                 self.con.fill(img, model);
@@ -551,9 +553,15 @@ impl Workspace {
         }
         if self.disc_r != radius {
             let ri = radius.ceil() as i32;
-            self.disc = (-ri..=ri)
-                .flat_map(|dy| (-ri..=ri).map(move |dx| (dx, dy)))
-                .filter(|&(dx, dy)| f64::from(dx * dx + dy * dy) <= radius * radius)
+            let inside = |dx: i32, dy: i32| f64::from(dx * dx + dy * dy) <= radius * radius;
+            self.disc_rows = (-ri..=ri)
+                .filter(|&dy| inside(0, dy))
+                .map(|dy| {
+                    (
+                        dy,
+                        (0..=ri).take_while(|&dx| inside(dx, dy)).count() as i32 - 1,
+                    )
+                })
                 .collect();
             self.disc_r = radius;
         }
@@ -617,19 +625,42 @@ impl Workspace {
         })
     }
 
-    /// Contrast summed over the disc of `radius` at `c` (8-bit grey levels × px).
+    /// The runs of the contrast plane (w × h) that the disc of [`Workspace::disc_rows`]
+    /// centred on the pixel nearest `c` covers inside the picture: one index range a row.
+    fn disc_runs(
+        &self,
+        c: (f64, f64),
+        (w, h): (usize, usize),
+    ) -> impl Iterator<Item = std::ops::RangeInclusive<usize>> + '_ {
+        let (w, h) = (w as i64, h as i64);
+        let (ix, iy) = (c.0.round() as i64, c.1.round() as i64);
+        self.disc_rows.iter().filter_map(move |&(dy, span)| {
+            let y = iy + i64::from(dy);
+            let (x0, x1) = (
+                (ix - i64::from(span)).max(0),
+                (ix + i64::from(span)).min(w - 1),
+            );
+            (y >= 0 && y < h && x0 <= x1).then(|| ((y * w + x0) as usize)..=((y * w + x1) as usize))
+        })
+    }
+
+    /// Contrast summed over the disc of `radius` at `c` (8-bit grey levels × px), in f64
+    /// over four partial sums.
     fn disc_mass(&mut self, con: &Contrast, c: (f64, f64), radius: f64) -> f64 {
         self.ensure_rays(params_rays(&self.ray_c), radius);
-        let (w, h) = (con.w, con.h);
-        let (ix, iy) = (c.0.round() as i32, c.1.round() as i32);
-        let mut mass = 0.0f64;
-        for &(dx, dy) in &self.disc {
-            let (x, y) = (ix + dx, iy + dy);
-            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                mass += f64::from(con.data[y as usize * w + x as usize]);
+        let mut sums = [0.0f64; 4];
+        for run in self.disc_runs(c, (con.w, con.h)) {
+            let mut quads = con.data[run].chunks_exact(4);
+            for q in &mut quads {
+                for (s, &v) in sums.iter_mut().zip(q) {
+                    *s += f64::from(v);
+                }
+            }
+            for (s, &v) in sums.iter_mut().zip(quads.remainder()) {
+                *s += f64::from(v);
             }
         }
-        255.0 * mass
+        255.0 * sums.iter().sum::<f64>()
     }
 
     fn min_step(model: &BeadModel, params: &DetectParams) -> f64 {
@@ -1298,15 +1329,10 @@ impl Workspace {
             return;
         }
         let inside = |d: &Detection| {
-            let (ix, iy) = (d.x.round() as i32, d.y.round() as i32);
-            let n = self
-                .disc
-                .iter()
-                .filter(|&&(dx, dy)| {
-                    let (x, y) = (ix + dx, iy + dy);
-                    x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h
-                })
-                .count();
+            let n: usize = self
+                .disc_runs((d.x, d.y), (w, h))
+                .map(|r| r.end() + 1 - r.start())
+                .sum();
             d.mass / n.max(1) as f64
         };
         let density: Vec<f64> = out.iter().map(inside).collect();
@@ -1559,6 +1585,39 @@ mod tests {
         let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w, 16.0, &mut Vec::new()).unwrap();
         assert!((dx - 0.4).abs() < 1e-9 && (dy + 0.3).abs() < 1e-9 && (rho - 16.0).abs() < 1e-9);
         assert_eq!(inl, n - 2);
+    }
+
+    /// The disc's mass counts each pixel with dx² + dy² ≤ r² once, inside the picture only:
+    /// against a brute-force count over the square, whole and clipped at two edges.
+    #[test]
+    fn disc_mass_counts_the_disc_pixels_inside_the_picture() {
+        let (w, h) = (60usize, 40usize);
+        let con = Contrast {
+            data: (0..w * h).map(|k| (k % 7) as f32 * 0.01).collect(),
+            w,
+            h,
+        };
+        let mut ws = Workspace::default();
+        for (c, radius) in [((30.2, 19.7), 8.5), ((2.4, 3.6), 6.0), ((58.0, 38.4), 4.3)] {
+            let got = ws.disc_mass(&con, c, radius);
+            let (ix, iy) = (c.0.round() as i64, c.1.round() as i64);
+            let ri = radius.ceil() as i64;
+            let mut want = 0.0f64;
+            for dy in -ri..=ri {
+                for dx in -ri..=ri {
+                    let (x, y) = (ix + dx, iy + dy);
+                    let inside = (dx * dx + dy * dy) as f64 <= radius * radius;
+                    if inside && x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
+                        want += f64::from(con.data[y as usize * w + x as usize]);
+                    }
+                }
+            }
+            assert!(
+                (got - 255.0 * want).abs() < 1e-9 * got.abs().max(1.0),
+                "{c:?}: {got} vs {}",
+                255.0 * want
+            );
+        }
     }
 
     #[test]

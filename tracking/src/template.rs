@@ -39,6 +39,11 @@ pub struct BeadTemplate {
     /// contiguous runs.
     phases: [Vec<f32>; 2],
     half_n: usize,
+    /// The same samples split by column mod 4: `quarters[p][v · quarter_n + i]` = sample
+    /// (row v, column 4i + p), quarter_n = ⌈n / 4⌉, so the neighbours of every other pixel of
+    /// a row (the checkerboard passes) are contiguous runs too.
+    quarters: [Vec<f32>; 4],
+    quarter_n: usize,
     half_px: f64,
     /// Radius (px) inside which pixels are fitted.
     fit_radius_px: f64,
@@ -101,8 +106,10 @@ pub enum FitError {
     Claimed,
 }
 
-/// Pixels of a disc row handled together: fixed-size lane arrays the compiler vectorizes.
-const LANES: usize = 8;
+/// Pixels of a disc row handled together: fixed-size lane arrays the compiler vectorizes
+/// (one AVX-512 register of f32; a disc row of a 34 px bead is three chunks, every other
+/// pixel of it two).
+const LANES: usize = 16;
 
 /// Weighted sums of the Gauss–Newton normal equations of the fit in (cx, cy, a, b), per lane:
 /// the Jacobian's first three entries vary per pixel, the offset's is 1. Lanes hold f32 (a
@@ -281,16 +288,19 @@ impl BeadTemplate {
         inside.sort_by(f32::total_cmp);
         let pct = |q: f64| inside[((inside.len() - 1) as f64 * q) as usize];
         let contrast = (pct(0.95) - pct(0.05)).max(1e-3);
-        let half_n = n.div_ceil(2);
-        let phase = |p: usize| -> Vec<f32> {
+        let (half_n, quarter_n) = (n.div_ceil(2), n.div_ceil(4));
+        // Columns k·i + p of every row, i < per_row (0 past the row's end).
+        let phase = |k: usize, per_row: usize, p: usize| -> Vec<f32> {
             values
                 .chunks(n)
-                .flat_map(|row| (0..half_n).map(move |i| row.get(2 * i + p).map_or(0.0, |&x| x)))
+                .flat_map(|row| (0..per_row).map(move |i| row.get(k * i + p).map_or(0.0, |&x| x)))
                 .collect()
         };
         Some(BeadTemplate {
-            phases: [phase(0), phase(1)],
+            phases: [0, 1].map(|p| phase(2, half_n, p)),
             half_n,
+            quarters: [0, 1, 2, 3].map(|p| phase(4, quarter_n, p)),
+            quarter_n,
             half_px,
             fit_radius_px: radius_px - EDGE_PX,
             contrast,
@@ -307,7 +317,7 @@ impl BeadTemplate {
         noise: f32,
         limits: &FitLimits,
     ) -> Result<TemplateFit, FitError> {
-        crate::simd::on_avx2(
+        crate::simd::on_avx512(
             #[inline(always)]
             || self.fit_lanes(img, start, noise, limits),
         )
@@ -332,6 +342,7 @@ impl BeadTemplate {
         let ri = r.ceil() as i64;
         let mut inliers = 0usize;
         let mut disc = 0usize;
+        let mut last_step = (0.0f64, 0.0f64);
         // The image's rows as one contiguous slice (frames are standard layout; a view that
         // is not is copied once).
         let owned;
@@ -369,8 +380,15 @@ impl BeadTemplate {
                 tukey,
             };
             let (iu0, iv0) = (iu0 as i64, iv0 as i64);
-            let (k_u, p_u) = (iu0.div_euclid(2), iu0.rem_euclid(2) as usize);
-            let half_n = self.half_n as i64;
+            // The checkerboard passes read every other pixel of a row, whose template
+            // neighbours are contiguous in the column-mod-4 split; the full passes read every
+            // pixel, contiguous in the parity split.
+            let (split, per_row, step): (&[Vec<f32>], i64, i64) = if sparse {
+                (&self.quarters, self.quarter_n as i64, 2)
+            } else {
+                (&self.phases, self.half_n as i64, 1)
+            };
+            let parts = split.len() as i64;
             for py in y0 - ri..=y0 + ri {
                 let qy = py as f64 - cy;
                 let span2 = r * r - qy * qy;
@@ -384,31 +402,36 @@ impl BeadTemplate {
                 if hi < lo {
                     continue;
                 }
-                disc += if sparse {
-                    // Pixels with px + py even in lo..=hi.
-                    let first = lo + (lo + py).rem_euclid(2);
-                    if first > hi {
-                        0
+                // Pixels with px + py even in lo..=hi for the checkerboard.
+                let first_of = |lo: i64| {
+                    if sparse {
+                        lo + (lo + py).rem_euclid(2)
                     } else {
-                        ((hi - first) / 2 + 1) as usize
+                        lo
                     }
+                };
+                let first = first_of(lo);
+                disc += if first > hi {
+                    0
                 } else {
-                    (hi - lo + 1) as usize
+                    ((hi - first) / step + 1) as usize
                 };
                 if py < 0 || py >= h as i64 {
                     continue;
                 }
-                let (lo, hi) = (lo.max(0), hi.min(w as i64 - 1));
-                if hi < lo {
+                let first = first_of(lo.max(0));
+                let hi = hi.min(w as i64 - 1);
+                if hi < first {
                     continue;
                 }
+                let count = ((hi - first) / step + 1) as usize;
                 let row = &pix[py as usize * w..(py as usize + 1) * w];
                 // The first pass brings the disc's pixels in from the frame (which does not fit
                 // the core's cache): ask for the row two ahead while this one is summed.
                 #[cfg(target_arch = "x86_64")]
                 if it == 0 {
-                    let ahead = (py as usize + 2) * w + lo as usize;
-                    for a in (ahead..ahead + (hi - lo) as usize + 1).step_by(16) {
+                    let ahead = (py as usize + 2) * w + first as usize;
+                    for a in (ahead..ahead + (hi - first) as usize + 1).step_by(16) {
                         // SAFETY: a prefetch only hints the cache; it never faults.
                         unsafe {
                             std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
@@ -417,20 +440,20 @@ impl BeadTemplate {
                         }
                     }
                 }
+                // Template column of the left neighbours of pixel `first`: u = 2 px + u0.
+                let col = 2 * first + iu0;
                 let v = 2 * py + iv0;
-                let t_row = |phase: usize, v: i64, col: i64| {
-                    let start = (v * half_n + col) as usize;
-                    &self.phases[phase][start..]
+                let t_run = |col: i64, v: i64| {
+                    let start = (v * per_row + col.div_euclid(parts)) as usize;
+                    &split[col.rem_euclid(parts) as usize][start..]
                 };
-                let a_run = t_row(p_u, v, lo + k_u);
-                let b_run = t_row(1 - p_u, v, lo + k_u + p_u as i64);
-                let c_run = t_row(p_u, v + 1, lo + k_u);
-                let d_run = t_row(1 - p_u, v + 1, lo + k_u + p_u as i64);
+                let (a_run, b_run) = (t_run(col, v), t_run(col + 1, v));
+                let (c_run, d_run) = (t_run(col, v + 1), t_run(col + 1, v + 1));
                 let fy = py as f64;
-                let mut base = lo;
-                while base <= hi {
-                    let len = ((hi - base + 1) as usize).min(LANES);
-                    let o = (base - lo) as usize;
+                let mut done = 0;
+                while done < count {
+                    let len = (count - done).min(LANES);
+                    let base = first + step * done as i64;
                     let mut k = Chunk {
                         img: [0.0; LANES],
                         ta: [0.0; LANES],
@@ -439,18 +462,17 @@ impl BeadTemplate {
                         td: [0.0; LANES],
                         on: [0.0; LANES],
                     };
-                    load_lanes(&mut k.img, &row[base as usize..], len);
-                    load_lanes(&mut k.ta, &a_run[o..], len);
-                    load_lanes(&mut k.tb, &b_run[o..], len);
-                    load_lanes(&mut k.tc, &c_run[o..], len);
-                    load_lanes(&mut k.td, &d_run[o..], len);
-                    let odd = ((base + py) & 1) as usize;
-                    for (l, on) in k.on[..len].iter_mut().enumerate() {
-                        *on = if sparse && (l + odd) & 1 == 1 {
-                            0.0
-                        } else {
-                            1.0
-                        };
+                    if sparse {
+                        load_every_other(&mut k.img, &row[base as usize..], len);
+                    } else {
+                        load_lanes(&mut k.img, &row[base as usize..], len);
+                    }
+                    load_lanes(&mut k.ta, &a_run[done..], len);
+                    load_lanes(&mut k.tb, &b_run[done..], len);
+                    load_lanes(&mut k.tc, &c_run[done..], len);
+                    load_lanes(&mut k.td, &d_run[done..], len);
+                    for on in &mut k.on[..len] {
+                        *on = 1.0;
                     }
                     // Beads in front: lane distances in f32 relative to each centre (a few
                     // tens of px), so the test runs on the lanes too.
@@ -458,7 +480,7 @@ impl BeadTemplate {
                         let dy2 = ((fy - oy) * (fy - oy)) as f32;
                         let dx0 = (base as f64 - ox) as f32;
                         for (l, on) in k.on.iter_mut().enumerate() {
-                            let dx = dx0 + l as f32;
+                            let dx = dx0 + (step as usize * l) as f32;
                             if dx * dx + dy2 < front_r2 as f32 {
                                 *on = 0.0;
                             }
@@ -469,7 +491,7 @@ impl BeadTemplate {
                     } else {
                         acc.add::<false>(&k, &pass);
                     }
-                    base += LANES as i64;
+                    done += LANES;
                 }
             }
             let (fitted, inl) = acc.counts();
@@ -483,7 +505,14 @@ impl BeadTemplate {
             if it == ITERATIONS {
                 break;
             }
-            let d = solve4(m, g).ok_or(FitError::Diverged)?;
+            let mut d = solve4(m, g).ok_or(FitError::Diverged)?;
+            // A robust pass that turns the centre back (the Tukey weights or the disc's
+            // pixels flipping between two states) goes half way: a fit caught in a two-cycle
+            // settles at its middle instead of running out its passes.
+            if tukey && d[0] * last_step.0 + d[1] * last_step.1 < 0.0 {
+                d = d.map(|v| 0.5 * v);
+            }
+            last_step = (d[0], d[1]);
             cx += d[0];
             cy += d[1];
             a += d[2];
@@ -518,6 +547,21 @@ impl BeadTemplate {
             match_fraction: inliers as f64 / disc.max(1) as f64,
             gain: a,
         })
+    }
+}
+
+/// Every other one of the first 2 `len` − 1 values of `src` (`len` ≤ [`LANES`]) into
+/// `lanes`: a whole chunk at fixed size, which compiles to vector loads and shuffles.
+#[inline(always)]
+fn load_every_other(lanes: &mut [f32; LANES], src: &[f32], len: usize) {
+    if src.len() >= 2 * LANES {
+        for (l, v) in lanes.iter_mut().enumerate() {
+            *v = src[2 * l];
+        }
+    } else {
+        for (l, v) in lanes.iter_mut().enumerate().take(len) {
+            *v = src[2 * l];
+        }
     }
 }
 
