@@ -432,18 +432,19 @@ impl Workspace {
             let mid = &data[y * w..(y + 1) * w];
             let dn = &data[(y + 1) * w..(y + 2) * w];
             let (gx, gy) = (&mut self.gx[..w], &mut self.gy[..w]);
-            for x in 1..w - 1 {
-                gx[x] = 0.125
-                    * ((up[x + 1] - up[x - 1])
-                        + 2.0 * (mid[x + 1] - mid[x - 1])
-                        + (dn[x + 1] - dn[x - 1]));
-                gy[x] = 0.125
-                    * ((dn[x - 1] + 2.0 * dn[x] + dn[x + 1])
-                        - (up[x - 1] + 2.0 * up[x] + up[x + 1]));
-            }
             let gm = &mut self.gm[..w];
-            for x in 1..w - 1 {
-                gm[x] = gx[x] * gx[x] + gy[x] * gy[x];
+            // Sobel over x = 1..w − 1, on slices of one length (no bounds checks: SIMD).
+            let n = w - 2;
+            let (ul, uc, ur) = (&up[..n], &up[1..n + 1], &up[2..]);
+            let (ml, mr) = (&mid[..n], &mid[2..]);
+            let (dl, dc, dr) = (&dn[..n], &dn[1..n + 1], &dn[2..]);
+            let (gxs, gys, gms) = (&mut gx[1..n + 1], &mut gy[1..n + 1], &mut gm[1..n + 1]);
+            for i in 0..n {
+                let ax = 0.125 * ((ur[i] - ul[i]) + 2.0 * (mr[i] - ml[i]) + (dr[i] - dl[i]));
+                let ay = 0.125 * ((dl[i] + 2.0 * dc[i] + dr[i]) - (ul[i] + 2.0 * uc[i] + ur[i]));
+                gxs[i] = ax;
+                gys[i] = ay;
+                gms[i] = ax * ax + ay * ay;
             }
             for x in 1..w - 1 {
                 let g2 = gm[x];
@@ -1011,13 +1012,22 @@ impl Contrast {
         for (y, row) in img.rows().into_iter().enumerate() {
             if model.horizontal {
                 let b = prof[y.min(prof.len() - 1)];
-                self.data.extend(row.iter().map(|&v| s * (v - b)));
+                match row.as_slice() {
+                    // A contiguous row: a plain slice loop (SIMD).
+                    Some(px) => self.data.extend(px.iter().map(|&v| s * (v - b))),
+                    None => self.data.extend(row.iter().map(|&v| s * (v - b))),
+                }
             } else {
-                self.data.extend(
-                    row.iter()
-                        .zip(prof.iter().chain(std::iter::repeat(&0.0)))
-                        .map(|(&v, &b)| s * (v - b)),
-                );
+                match row.as_slice() {
+                    Some(px) if prof.len() >= px.len() => self
+                        .data
+                        .extend(px.iter().zip(&prof[..px.len()]).map(|(&v, &b)| s * (v - b))),
+                    _ => self.data.extend(
+                        row.iter()
+                            .zip(prof.iter().chain(std::iter::repeat(&0.0)))
+                            .map(|(&v, &b)| s * (v - b)),
+                    ),
+                }
             }
         }
     }
