@@ -1552,8 +1552,9 @@ pub fn detect(img: &Array2<f32>, model: &BeadModel, params: &DetectParams) -> Ve
 }
 
 /// Adds `wgt` bilinearly at the half-resolution point (u, v) of the `hw × hh` accumulator;
-/// false (nothing added) when the point falls off it.
-#[inline]
+/// false (nothing added) when the point falls off it. Always inlined, into the voting loop's
+/// SIMD build (called, it is a baseline function behind a `vzeroupper`: 2 % of the detection).
+#[inline(always)]
 fn splat(acc: &mut [f32], (hw, hh): (usize, usize), (u, v): (f32, f32), wgt: f32) -> bool {
     if u < 0.0 || v < 0.0 {
         return false;
