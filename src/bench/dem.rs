@@ -143,16 +143,26 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
                 Err(e) => println!("LIGGGHTS {label}: failed: {e}"),
             }
         }
-        let best_ref = refs
+        // Each ratio against LIGGGHTS's best run by that measure: its runs may place different
+        // numbers of multisphere elements, so the fastest step is not always the most
+        // element-steps per second.
+        let element_steps =
+            |r: &Reference| r.atoms as f64 / base.shape.spheres() as f64 / r.us_per_step * 1e6;
+        let best_step = refs
             .iter()
             .min_by(|a, b| a.1.us_per_step.total_cmp(&b.1.us_per_step));
-        if let (Some((t, ours)), Some((label, r))) = (&best_ours, best_ref) {
-            let theirs = r.atoms as f64 / base.shape.spheres() as f64 / r.us_per_step * 1e6;
+        let best_rate = refs
+            .iter()
+            .max_by(|a, b| element_steps(&a.1).total_cmp(&element_steps(&b.1)));
+        if let (Some((t, ours)), Some((step_label, rs)), Some((rate_label, rr))) =
+            (&best_ours, best_step, best_rate)
+        {
             println!(
-                "ratio: fluidbed ({t} threads) is {:.2}× faster per step and {:.2}× in {unit}-steps/s than LIGGGHTS ({label}; it placed {} {unit}s)",
-                r.us_per_step / ours.us_per_step,
-                ours.element_steps_per_s / theirs,
-                r.atoms / base.shape.spheres().max(1)
+                "ratio: fluidbed ({t} threads) is {:.2}× faster per step than LIGGGHTS ({step_label}; it placed {} {unit}s) and {:.2}× in {unit}-steps/s ({rate_label}; {} {unit}s)",
+                rs.us_per_step / ours.us_per_step,
+                rs.atoms / base.shape.spheres().max(1),
+                ours.element_steps_per_s / element_steps(rr),
+                rr.atoms / base.shape.spheres().max(1)
             );
         }
         if let Some((_, ours)) = &best_ours {
