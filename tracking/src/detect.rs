@@ -390,7 +390,7 @@ impl Workspace {
         threshold: f32,
     ) -> &[(f64, f64, f32)] {
         // The per-pixel passes on AVX2 lanes where the CPU has them (the same rounding).
-        crate::simd::on_avx512(
+        crate::simd::on_widest_simd(
             #[inline(always)]
             || {
                 self.con.fill(img, model);

@@ -317,13 +317,13 @@ impl BeadTemplate {
         noise: f32,
         limits: &FitLimits,
     ) -> Result<TemplateFit, FitError> {
-        crate::simd::on_avx512(
+        crate::simd::on_widest_simd(
             #[inline(always)]
             || self.fit_lanes(img, start, noise, limits),
         )
     }
 
-    /// [`BeadTemplate::fit`]'s body, inlined into the AVX2 build of [`crate::simd::on_avx2`].
+    /// [`BeadTemplate::fit`]'s body, inlined into the SIMD builds of [`crate::simd::on_widest_simd`].
     #[inline(always)]
     fn fit_lanes(
         &self,
