@@ -389,7 +389,7 @@ impl Workspace {
         (weight_cap, both_ways): (Option<f32>, bool),
         threshold: f32,
     ) -> &[(f64, f64, f32)] {
-        // The per-pixel passes on AVX2 lanes where the CPU has them (the same rounding).
+        // The per-pixel passes on the widest SIMD lanes of this CPU (the same rounding).
         crate::simd::on_widest_simd(
             #[inline(always)]
             || {
