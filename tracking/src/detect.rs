@@ -865,17 +865,34 @@ fn clean_step(prof: &[f32], r0: f64, rho: f64, min_step: f64) -> Option<(f64, f6
     if step < min_step || (o1 - o2).abs() > 0.25 * step || l2 < l1 - 0.5 * step {
         return None;
     }
-    let slope = (l2 - l1).clamp(0.0, 0.3 * step);
+    // Near a sphere's limb its normal's view component, and with it the shading, goes as
+    // √(distance from the limb): the bead's level is extrapolated to the edge along
+    // l(d) = α + β √d through the samples 1.5 and 2.5 px inside (a straight line through
+    // them stays too bright at the limb and pulls the outline in on the lit side).
+    let (s1, s2) = (1.5f64.sqrt(), 2.5f64.sqrt());
+    let drop = ((l2 - l1) * s1 / (s2 - s1)).clamp(0.0, LIMB_DROP_MAX * step);
+    let (alpha, beta) = (l1 - drop, drop / s1);
     let base = r0 + STEP * jb as f64;
     let mut r_e = base - 1.25;
     for (k, j) in (jb - 2..=jb + 5).enumerate() {
-        // Bead level extrapolated from 1.5 px inside, at this sample's radius.
-        let inside = l1 - slope * STEP * (k as f64 + 1.0);
+        // The bead's level at this sample: √d of the two samples 1 and 0.5 px inside the
+        // step; the others lie at the edge or past it (the limb's level α).
+        let root_d = match k {
+            0 => 1.0,
+            1 => std::f64::consts::FRAC_1_SQRT_2,
+            _ => 0.0,
+        };
+        let inside = alpha + beta * root_d;
         let w = ((at(j) - out) / (inside - out)).clamp(0.0, 1.0);
         r_e += w * STEP;
     }
     Some((r_e, step))
 }
+
+/// Largest darkening of the limb, from 1.5 px inside to the edge, that [`clean_step`]
+/// extrapolates, as a fraction of the step (a steeper fall is a neighbour's shading, not the
+/// limb's).
+const LIMB_DROP_MAX: f64 = 0.6;
 
 /// Edges more than this far (px) inside a candidate circle count against it …
 const INSIDE_PX: f64 = 1.5;
@@ -1596,6 +1613,54 @@ mod tests {
         let (dx, dy, rho, inl) = robust_circle(&dirs, &r, &w, 16.0, &mut Vec::new()).unwrap();
         assert!((dx - 0.4).abs() < 1e-9 && (dy + 0.3).abs() < 1e-9 && (rho - 16.0).abs() < 1e-9);
         assert_eq!(inl, n - 2);
+    }
+
+    /// A ray's profile (samples every 0.5 px from `r0`, interpolated linearly between pixel
+    /// centres) across the edge at `edge` of a disc whose level, d px inside the edge, is
+    /// `limb + rise √d`, on an outside level of 0.1; pixels are box averages.
+    fn edge_profile(edge: f64, limb: f64, rise: f64, r0: f64) -> Vec<f32> {
+        let level = |r: f64| {
+            if r < edge {
+                limb + rise * (edge - r).sqrt()
+            } else {
+                0.1
+            }
+        };
+        let pixel = |p: f64| {
+            (0..400)
+                .map(|i| level(p - 0.5 + (i as f64 + 0.5) / 400.0))
+                .sum::<f64>()
+                / 400.0
+        };
+        (0..40)
+            .map(|j| {
+                let r = r0 + 0.5 * j as f64;
+                let (p, f) = (r.floor(), r - r.floor());
+                (pixel(p) * (1.0 - f) + pixel(p + 1.0) * f) as f32
+            })
+            .collect()
+    }
+
+    /// An anti-aliased step with a flat inside is placed at its edge whatever its height and
+    /// sub-pixel position (to 0.002 px); one whose inside brightens as √d away from the edge
+    /// (a limb's shading) within 0.1 px — the extrapolation along √d puts it 0.02–0.08 px
+    /// out on this profile (a straight line would put it within 0.03 px; on shaded beads in
+    /// two dimensions both err by tenths of a pixel per ray, docs/tracking.md, run O).
+    #[test]
+    fn clean_step_places_an_antialiased_edge() {
+        for edge in [20.1, 20.35, 20.6, 20.85] {
+            for limb in [0.25, 0.4, 0.9] {
+                let prof = edge_profile(edge, limb, 0.0, 10.0);
+                let (r, step) = clean_step(&prof, 10.0, edge + 0.2, 0.01).expect("a clean step");
+                assert!((r - edge).abs() < 0.002, "flat {limb}: {r} for {edge}");
+                assert!((step - (limb - 0.1)).abs() < 0.01, "step {step}");
+            }
+            for rise in [0.05, 0.1] {
+                let prof = edge_profile(edge, 0.4, rise, 10.0);
+                let (r, _) = clean_step(&prof, 10.0, edge + 0.2, 0.01).expect("a clean step");
+                assert!((r - edge).abs() < 0.1, "√d rise {rise}: {r} for {edge}");
+            }
+        }
     }
 
     /// The disc's mass counts each pixel with dx² + dy² ≤ r² once, inside the picture only:
