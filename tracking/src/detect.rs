@@ -866,12 +866,24 @@ fn clean_step(prof: &[f32], r0: f64, rho: f64, min_step: f64) -> Option<(f64, f6
         return None;
     }
     // Near a sphere's limb its normal's view component, and with it the shading, goes as
-    // √(distance from the limb): the bead's level is extrapolated to the edge along
-    // l(d) = α + β √d through the samples 1.5 and 2.5 px inside (a straight line through
-    // them stays too bright at the limb and pulls the outline in on the lit side).
-    let (s1, s2) = (1.5f64.sqrt(), 2.5f64.sqrt());
-    let drop = ((l2 - l1) * s1 / (s2 - s1)).clamp(0.0, LIMB_DROP_MAX * step);
-    let (alpha, beta) = (l1 - drop, drop / s1);
+    // √(distance from the limb): the bead's level l(d) = α + β √d, d px inside the edge, is
+    // fitted (least squares) to the samples 1.5, 2 and 2.5 px inside and taken to the edge.
+    // A straight line through two of them stays too bright at the limb and pulls the lit
+    // side's outline in (docs/tracking.md, run O).
+    let root = [1.5f64.sqrt(), 2.0f64.sqrt(), 2.5f64.sqrt()];
+    let level = [l1, at(jb - 4), l2];
+    let (mean_root, mean_level) = (
+        root.iter().sum::<f64>() / 3.0,
+        level.iter().sum::<f64>() / 3.0,
+    );
+    let (mut s_rl, mut s_rr) = (0.0, 0.0);
+    for (r, l) in root.iter().zip(level) {
+        s_rl += (r - mean_root) * (l - mean_level);
+        s_rr += (r - mean_root) * (r - mean_root);
+    }
+    // The fall from 1.5 px inside to the edge, β √1.5, is capped.
+    let beta = (s_rl / s_rr).clamp(0.0, LIMB_DROP_MAX * step / root[0]);
+    let alpha = mean_level - beta * mean_root;
     let base = r0 + STEP * jb as f64;
     let mut r_e = base - 1.25;
     for (k, j) in (jb - 2..=jb + 5).enumerate() {
