@@ -3,6 +3,7 @@
 //! same. The settled bed is computed once and kept in the temporary directory.
 //!
 //! `cargo run --release -p fluidbed-sim --example dem_timing -- spheres|duos [THREADS] [STEPS]`
+//! (with `DEM_PHASES=1` in the environment, also the time of each phase of the step)
 
 use fluidbed_sim::bench::dem::SettleBench;
 use fluidbed_sim::dem::DemState;
@@ -34,6 +35,9 @@ fn main() {
     for _ in 0..1000 {
         dem.step();
     }
+    // DEM_PHASES=1: time each phase of the step too (a clock read per phase).
+    let phases = std::env::var_os("DEM_PHASES").is_some();
+    dem.time_phases(phases);
     let t = Instant::now();
     for _ in 0..steps {
         dem.step();
@@ -46,4 +50,7 @@ fn main() {
         }
     }
     println!("{which}, {threads} thread(s): {us:.2} µs/step, state hash {hash:016x}");
+    if let Some(t) = dem.step_times.as_ref() {
+        println!("  {}", t.summary());
+    }
 }

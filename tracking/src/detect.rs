@@ -1254,8 +1254,14 @@ impl Workspace {
             (WEAK_VOTE * model.vote_ref, WEAK_INSIDE * params.diameter_px);
         let diverged_near_px = DIVERGED_NEAR * params.diameter_px;
         let no_rim_need = params.min_match + NO_RIM_MATCH;
+        let (ring_px, ring_clear_px) = (
+            RING_START * params.diameter_px,
+            RING_CLEAR * params.diameter_px,
+        );
         let mut found: Vec<(Detection, f32)> = Vec::new();
         let mut not_gaps: Vec<(f64, f64, f32)> = Vec::with_capacity(cands.len());
+        // Votes, not weak, that neither fit could place (strongest first).
+        let mut unplaced: Vec<(f64, f64)> = Vec::new();
         for &(x, y, v) in &cands {
             let Some(t) = &model.template else {
                 // Without a template (the model's own passes, or a movie too sparse to build
@@ -1295,6 +1301,7 @@ impl Workspace {
             // matching on less, mostly half hidden, and those whose fit from the vote failed
             // (on small beads a vote off the centre; skipping these lost 0.9 % of the
             // conventional camera's dark beads).
+            let mut outline_tried = false;
             let detection = match from_vote {
                 Ok(m) if m.match_fraction >= no_rim_need => {
                     let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
@@ -1312,28 +1319,62 @@ impl Workspace {
                 // Nor does a weak vote whose fit diverged or ran off: on the high-speed
                 // benchmark 20 such outline fits a frame found nothing.
                 Err(_) if v < weak_vote => None,
-                _ => self.refine(&con, model, params, (x, y)).and_then(|rim| {
-                    let m = match fit_from((rim.x, rim.y)) {
-                        Ok(m) => m,
-                        Err(FitError::Heading(hx, hy)) => fit_from((hx, hy))
-                            .ok()
-                            .filter(|m| m.match_fraction >= no_rim_need)?,
-                        Err(_) => return None,
-                    };
-                    (m.match_fraction >= params.min_match).then_some(Detection {
-                        x: m.x,
-                        y: m.y,
-                        match_fraction: m.match_fraction,
-                        ..rim
+                _ => {
+                    outline_tried = true;
+                    self.refine(&con, model, params, (x, y)).and_then(|rim| {
+                        let m = match fit_from((rim.x, rim.y)) {
+                            Ok(m) => m,
+                            Err(FitError::Heading(hx, hy)) => fit_from((hx, hy))
+                                .ok()
+                                .filter(|m| m.match_fraction >= no_rim_need)?,
+                            Err(_) => return None,
+                        };
+                        (m.match_fraction >= params.min_match).then_some(Detection {
+                            x: m.x,
+                            y: m.y,
+                            match_fraction: m.match_fraction,
+                            ..rim
+                        })
                     })
-                }),
+                }
             };
+            if detection.is_none() && outline_tried && v >= weak_vote {
+                unplaced.push((x, y));
+            }
             if let Some(d) = detection {
                 if d.match_fraction >= WHOLE_MATCH {
                     whole.push((d.x, d.y));
                 }
                 claimed.push((d.x, d.y));
                 found.push((d, v));
+            }
+        }
+        // A vote, not weak, that neither fit could place, with no bead placed near it: two beads
+        // a few pixels apart in the picture (one mostly behind the other) leave one merged
+        // peak between their centres, too far from either for the template fit. Fitted from
+        // starts around it once every vote has had its own fits (so that it cannot take a
+        // bead another vote places better); the best match that stands without an outline
+        // fit is kept.
+        if let Some(t) = &model.template {
+            for &(x, y) in &unplaced {
+                if near(&claimed, (x, y), ring_clear_px) {
+                    continue;
+                }
+                let limits = FitLimits {
+                    claimed: &claimed,
+                    claimed_r_px,
+                    ..FitLimits::moving(TEMPLATE_MOVE_PX)
+                };
+                let best = ring_starts((x, y), ring_px)
+                    .filter_map(|at| t.fit(img, at, model.noise, &limits).ok())
+                    .filter(|m| m.match_fraction >= no_rim_need)
+                    .max_by(|a, b| a.match_fraction.total_cmp(&b.match_fraction));
+                if let Some(m) = best {
+                    let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
+                    let d = Detection::from_template(&m, mass, model.rim_radius);
+                    claimed.push((d.x, d.y));
+                    found.push((d, 0.0));
+                }
             }
         }
         self.con = con;
@@ -1536,11 +1577,29 @@ fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64,
     );
 }
 
+/// The starts of the fits of a vote that could not be placed: `RING_STARTS` points at
+/// `r_px` around `at`.
+fn ring_starts(at: (f64, f64), r_px: f64) -> impl Iterator<Item = (f64, f64)> {
+    (0..RING_STARTS).map(move |k| {
+        let a = std::f64::consts::TAU * k as f64 / RING_STARTS as f64;
+        (at.0 + r_px * a.cos(), at.1 + r_px * a.sin())
+    })
+}
+
 /// Whether fit `m` lands at least the minimum separation from every detection of `kept`.
 fn lands_clear(kept: &[Detection], m: &TemplateFit, params: &DetectParams) -> bool {
     let clear = params.min_separation * params.diameter_px;
     kept.iter().all(|k| !within(k.x - m.x, k.y - m.y, clear))
 }
+
+/// A vote, not weak, that neither fit places is fitted again from [`RING_STARTS`] starts
+/// [`RING_START`] diameters around it (on the high-speed camera one start then lies within
+/// the fit's reach, 6 px, of a centre up to 12 px away; on the rendered dark test run 0.12 d
+/// left 8 more beads unfound, 0.22–0.25 d found none more) …
+const RING_STARTS: usize = 6;
+const RING_START: f64 = 0.18;
+/// … unless a bead was placed within this many diameters of it.
+const RING_CLEAR: f64 = 0.5;
 
 /// Least mass per disc pixel of a detection, as a share of the frame's median.
 const MIN_MASS_SHARE: f64 = 0.5;

@@ -110,3 +110,64 @@ fn isolated_bead_has_no_subpixel_bias() {
         assert!((sx / n).hypot(sy / n) <= 0.1 && worst <= 0.15);
     }
 }
+
+/// A bead in front of another whose centre lies a fifth of a diameter away, on every side:
+/// bright beads are each found within 0.5 px; dark ones within 0.3 d, since two dark discs
+/// overlapping are one silhouette with the same outline whichever is in front (5 of the 16
+/// land 3.7–5 px off, between the two centres; docs/tracking.md, known limits). The model
+/// comes from a frame of lone beads.
+#[test]
+fn bead_in_front_of_a_nearly_coincident_one_is_found() {
+    use fluidbed_tracking::detect::{detect, BeadModel};
+    for polarity in [Polarity::Bright, Polarity::Dark] {
+        let mut scene = Scene::new(SceneSpec::high_speed(polarity));
+        let d = scene.diameter_px();
+        let bound_px = match polarity {
+            Polarity::Bright => 0.5,
+            Polarity::Dark => 0.3 * d,
+        };
+        let bead = |x0: f64, y0: f64, depth: f64| Bead {
+            x0,
+            y0,
+            depth,
+            wobble: [(0.0, 0.0, 0.0); 2],
+            drift: (0.0, 0.0),
+            in_bed: false,
+        };
+        scene.beads = (0..24)
+            .map(|k| {
+                bead(
+                    100.0 + 2.0 * d * k as f64,
+                    80.0 + 10.0 * (k % 5) as f64,
+                    0.0,
+                )
+            })
+            .collect();
+        let (lone, _) = scene.render(0);
+        let cfg = TrackerConfig::new(scene.camera.clone());
+        let model = BeadModel::estimate(&[&lone], Some(polarity), true, &cfg.detect).unwrap();
+        let mut fronts = Vec::new();
+        scene.beads.clear();
+        for k in 0..16 {
+            let (x, y) = (100.0 + 2.5 * d * k as f64, 100.0 + 3.0 * (k % 3) as f64);
+            let a = std::f64::consts::TAU * (k as f64 + 0.3) / 16.0;
+            scene.beads.push(bead(x, y, 0.0));
+            scene
+                .beads
+                .push(bead(x + 0.2 * d * a.cos(), y + 0.2 * d * a.sin(), 0.5 * d));
+            fronts.push((x, y));
+        }
+        let (img, _) = scene.render(0);
+        let found = detect(&img, &model, &cfg.detect);
+        for (k, &(x, y)) in fronts.iter().enumerate() {
+            let err = found
+                .iter()
+                .map(|f| (f.x - x).hypot(f.y - y))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                err <= bound_px,
+                "{polarity:?} pair {k}: nearest detection {err:.2} px from the front bead"
+            );
+        }
+    }
+}
