@@ -169,8 +169,9 @@ fn mean_bed_height(bed_csv: &Path, from_s: f64) -> f64 {
 }
 
 /// Issue 6's targets: recall ≥ 0.99, precision ≥ 0.99, RMS ≤ 0.3 px, link accuracy ≥ 0.99
-/// (docs/tracking.md). Recall on this run: 0.999 bright, 0.995 dark (0.991 before the fits
-/// from around a vote nothing placed, docs/tracking.md run P); on the previous
+/// (docs/tracking.md). Recall on this run: 0.999 bright, 0.996 dark (0.991 before the fits
+/// from around a vote nothing placed and the dark beads' refit, docs/tracking.md run P); on
+/// the previous
 /// realization of the same bed (before the batched DEM force loop changed the rounding)
 /// 0.999 / 0.996.
 fn check(polarity: &str, min_recall: f64) {

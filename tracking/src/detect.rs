@@ -1304,6 +1304,22 @@ impl Workspace {
             let mut outline_tried = false;
             let detection = match from_vote {
                 Ok(m) if m.match_fraction >= no_rim_need => {
+                    // Backlit beads are silhouettes: a dark bead in front of one whose
+                    // centre lies a few pixels away shows the same outline as the pair's
+                    // middle, and its fit can stop there (3.7–5 px off, matching on ≈ 0.89
+                    // where the front bead's own place matches on 1.0). Fitted again from
+                    // around, it moves where a fit matches clearly better.
+                    let m = if model.polarity == Polarity::Dark
+                        && (RESTART_MATCH.0..RESTART_MATCH.1).contains(&m.match_fraction)
+                    {
+                        ring_starts((m.x, m.y), ring_px, RESTARTS)
+                            .filter_map(|at| fit_from(at).ok())
+                            .filter(|r| r.match_fraction >= m.match_fraction + RESTART_GAIN)
+                            .max_by(|a, b| a.match_fraction.total_cmp(&b.match_fraction))
+                            .unwrap_or(m)
+                    } else {
+                        m
+                    };
                     let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
                     Some(Detection::from_template(&m, mass, model.rim_radius))
                 }
@@ -1365,7 +1381,7 @@ impl Workspace {
                     claimed_r_px,
                     ..FitLimits::moving(TEMPLATE_MOVE_PX)
                 };
-                let best = ring_starts((x, y), ring_px)
+                let best = ring_starts((x, y), ring_px, RING_STARTS)
                     .filter_map(|at| t.fit(img, at, model.noise, &limits).ok())
                     .filter(|m| m.match_fraction >= no_rim_need)
                     .max_by(|a, b| a.match_fraction.total_cmp(&b.match_fraction));
@@ -1577,11 +1593,10 @@ fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64,
     );
 }
 
-/// The starts of the fits of a vote that could not be placed: `RING_STARTS` points at
-/// `r_px` around `at`.
-fn ring_starts(at: (f64, f64), r_px: f64) -> impl Iterator<Item = (f64, f64)> {
-    (0..RING_STARTS).map(move |k| {
-        let a = std::f64::consts::TAU * k as f64 / RING_STARTS as f64;
+/// `n` fit starts at `r_px` around `at`.
+fn ring_starts(at: (f64, f64), r_px: f64, n: usize) -> impl Iterator<Item = (f64, f64)> {
+    (0..n).map(move |k| {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
         (at.0 + r_px * a.cos(), at.1 + r_px * a.sin())
     })
 }
@@ -1600,6 +1615,15 @@ const RING_STARTS: usize = 6;
 const RING_START: f64 = 0.18;
 /// … unless a bead was placed within this many diameters of it.
 const RING_CLEAR: f64 = 0.5;
+
+/// A dark bead placed on a match in this range is fitted again from [`RESTARTS`] starts
+/// [`RING_START`] diameters around it, and moved where a fit matches on [`RESTART_GAIN`]
+/// more (on the rendered dark test run: recall 0.9947 → 0.9962; the range 0.75–0.95 or
+/// 0.8–0.93 found the same beads, three starts 2 fewer; on bright beads, whose shading tells
+/// the front bead from the one behind, nothing changed, so they are not refitted).
+const RESTART_MATCH: (f64, f64) = (0.85, 0.95);
+const RESTARTS: usize = 4;
+const RESTART_GAIN: f64 = 0.05;
 
 /// Least mass per disc pixel of a detection, as a share of the frame's median.
 const MIN_MASS_SHARE: f64 = 0.5;

@@ -112,20 +112,15 @@ fn isolated_bead_has_no_subpixel_bias() {
 }
 
 /// A bead in front of another whose centre lies a fifth of a diameter away, on every side:
-/// bright beads are each found within 0.5 px; dark ones within 0.3 d, since two dark discs
-/// overlapping are one silhouette with the same outline whichever is in front (5 of the 16
-/// land 3.7–5 px off, between the two centres; docs/tracking.md, known limits). The model
-/// comes from a frame of lone beads.
+/// each front bead is found within 0.5 px. Two dark discs overlapping are one silhouette, and
+/// before dark beads were fitted again from around (docs/tracking.md, run P) 5 of the 16
+/// landed 3.7–5 px off, between the two centres. The model comes from a frame of lone beads.
 #[test]
 fn bead_in_front_of_a_nearly_coincident_one_is_found() {
     use fluidbed_tracking::detect::{detect, BeadModel};
     for polarity in [Polarity::Bright, Polarity::Dark] {
         let mut scene = Scene::new(SceneSpec::high_speed(polarity));
         let d = scene.diameter_px();
-        let bound_px = match polarity {
-            Polarity::Bright => 0.5,
-            Polarity::Dark => 0.3 * d,
-        };
         let bead = |x0: f64, y0: f64, depth: f64| Bead {
             x0,
             y0,
@@ -165,7 +160,7 @@ fn bead_in_front_of_a_nearly_coincident_one_is_found() {
                 .map(|f| (f.x - x).hypot(f.y - y))
                 .fold(f64::INFINITY, f64::min);
             assert!(
-                err <= bound_px,
+                err <= 0.5,
                 "{polarity:?} pair {k}: nearest detection {err:.2} px from the front bead"
             );
         }
