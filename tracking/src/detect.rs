@@ -1312,11 +1312,8 @@ impl Workspace {
                     let m = if model.polarity == Polarity::Dark
                         && (RESTART_MATCH.0..RESTART_MATCH.1).contains(&m.match_fraction)
                     {
-                        ring_starts((m.x, m.y), ring_px, RESTARTS)
-                            .filter_map(|at| fit_from(at).ok())
-                            .filter(|r| r.match_fraction >= m.match_fraction + RESTART_GAIN)
-                            .max_by(|a, b| a.match_fraction.total_cmp(&b.match_fraction))
-                            .unwrap_or(m)
+                        let need = m.match_fraction + RESTART_GAIN;
+                        best_fit_around((m.x, m.y), ring_px, RESTARTS, need, fit_from).unwrap_or(m)
                     } else {
                         m
                     };
@@ -1381,11 +1378,8 @@ impl Workspace {
                     claimed_r_px,
                     ..FitLimits::moving(TEMPLATE_MOVE_PX)
                 };
-                let best = ring_starts((x, y), ring_px, RING_STARTS)
-                    .filter_map(|at| t.fit(img, at, model.noise, &limits).ok())
-                    .filter(|m| m.match_fraction >= no_rim_need)
-                    .max_by(|a, b| a.match_fraction.total_cmp(&b.match_fraction));
-                if let Some(m) = best {
+                let fit = |at| t.fit(img, at, model.noise, &limits);
+                if let Some(m) = best_fit_around((x, y), ring_px, RING_STARTS, no_rim_need, fit) {
                     let mass = self.disc_mass(&con, (m.x, m.y), params.radius());
                     let d = Detection::from_template(&m, mass, model.rim_radius);
                     claimed.push((d.x, d.y));
@@ -1593,12 +1587,23 @@ fn overlapping(kept: &[Detection], at: (f64, f64), r: f64, front: &mut Vec<(f64,
     );
 }
 
-/// `n` fit starts at `r_px` around `at`.
-fn ring_starts(at: (f64, f64), r_px: f64, n: usize) -> impl Iterator<Item = (f64, f64)> {
-    (0..n).map(move |k| {
-        let a = std::f64::consts::TAU * k as f64 / n as f64;
-        (at.0 + r_px * a.cos(), at.1 + r_px * a.sin())
-    })
+/// The best-matching of the fits `fit` from `n` starts at `r_px` around `at` that match on at
+/// least `min_match` (of equal matches, the last).
+fn best_fit_around(
+    at: (f64, f64),
+    r_px: f64,
+    n: usize,
+    min_match: f64,
+    fit: impl Fn((f64, f64)) -> Result<TemplateFit, FitError>,
+) -> Option<TemplateFit> {
+    (0..n)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            (at.0 + r_px * a.cos(), at.1 + r_px * a.sin())
+        })
+        .filter_map(|start| fit(start).ok())
+        .filter(|m| m.match_fraction >= min_match)
+        .max_by(|a, b| a.match_fraction.total_cmp(&b.match_fraction))
 }
 
 /// Whether fit `m` lands at least the minimum separation from every detection of `kept`.
