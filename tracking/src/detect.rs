@@ -175,6 +175,18 @@ impl BeadModel {
         Some(model)
     }
 
+    /// Pixels between two votes along an image row (alternate rows shifted by one: a
+    /// checkerboard). A lit bead's shading gives several times the votes its rim alone
+    /// does, so half of them place the peak as well (−9 % detection time, the same recall on
+    /// the bright test movies); a dark bead has only its rim, and every pixel of it votes
+    /// (on a checkerboard a dark bead in front of another landed 0.84 px off, between them).
+    fn vote_stride(&self) -> usize {
+        match self.polarity {
+            Polarity::Bright => BRIGHT_VOTE_STRIDE,
+            Polarity::Dark => 1,
+        }
+    }
+
     fn sign(&self) -> f32 {
         match self.polarity {
             Polarity::Bright => 1.0,
@@ -264,6 +276,9 @@ impl BeadModel {
         *radii.select_nth_unstable_by(mid, f64::total_cmp).1
     }
 }
+
+/// Vote stride along the rows for bright beads ([`BeadModel::vote_stride`]; 1 or 2).
+const BRIGHT_VOTE_STRIDE: usize = 2;
 
 /// A bead's vote is its rim contrast times this many px per px of radius (the rim's length, 2π R).
 const VOTE_RING: f64 = std::f64::consts::TAU;
@@ -427,6 +442,8 @@ impl Workspace {
         let thr2 = thr * thr;
         let cap = cap.unwrap_or(f32::INFINITY);
         let rv = (params.radius() - 0.5) as f32;
+        let stride = model.vote_stride();
+        let (stride_mask, stride_weight) = (stride - 1, stride as f32);
         for y in 1..h - 1 {
             let up = &data[(y - 1) * w..y * w];
             let mid = &data[y * w..(y + 1) * w];
@@ -446,7 +463,8 @@ impl Workspace {
                 gys[i] = ay;
                 gms[i] = ax * ax + ay * ay;
             }
-            for x in 1..w - 1 {
+            // Every pixel (dark) or a checkerboard of them at twice the weight (bright).
+            for x in (1 + (y & stride_mask)..w - 1).step_by(stride) {
                 let g2 = gm[x];
                 if g2 <= thr2 {
                     continue;
@@ -454,7 +472,7 @@ impl Workspace {
                 let (ax, ay) = (gx[x], gy[x]);
                 let g = g2.sqrt();
                 let k = rv / g;
-                let wgt = g.min(cap);
+                let wgt = stride_weight * g.min(cap);
                 let u = (x as f32 + k * ax - 0.5) * 0.5;
                 let v = (y as f32 + k * ay - 0.5) * 0.5;
                 if !splat(&mut self.acc, (hw, hh), (u, v), wgt) {
