@@ -4,9 +4,11 @@
 //!
 //! - `detect`: the detection alone, frame by frame, with a hash of every detection — to check
 //!   that an optimisation leaves the detections bit-for-bit the same;
+//! - `model`: the bead model alone (from the first 8 frames; FRAMES then only sets the ms per
+//!   frame it is spread over);
 //! - `track`: the whole in-memory tracker (model, detection, linking, velocities).
 //!
-//! `cargo run --release -p fluidbed-tracking --example track_timing -- detect|track FRAMES_DIR
+//! `cargo run --release -p fluidbed-tracking --example track_timing -- detect|model|track FRAMES_DIR
 //! [FRAMES] [ROUNDS]`
 
 #[path = "../tests/support/mod.rs"]
@@ -21,7 +23,7 @@ use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: track_timing detect|track FRAMES_DIR [FRAMES] [ROUNDS]";
+    let usage = "usage: track_timing detect|model|track FRAMES_DIR [FRAMES] [ROUNDS]";
     let mode = args.get(1).expect(usage).as_str();
     let dir = PathBuf::from(args.get(2).expect(usage));
     let count: usize = args.get(3).map_or(60, |s| s.parse().expect(usage));
@@ -54,6 +56,15 @@ fn main() {
                 format!(
                     "{n} detections, hash {hash:016x}; the model took {:.0} ms",
                     t_model.as_secs_f64() * 1e3
+                )
+            }
+            "model" => {
+                let sample: Vec<&Array2<f32>> = frames.iter().take(8).collect();
+                let model = BeadModel::estimate(&sample, None, true, &cfg.detect).expect("model");
+                best = best.min(t.elapsed().as_secs_f64());
+                format!(
+                    "model of the first 8 frames: rim radius {:.4} px, vote {:.4}",
+                    model.rim_radius, model.vote_ref
                 )
             }
             "track" => {
