@@ -226,7 +226,8 @@ impl BeadModel {
     }
 
     /// The template from the well-seen beads of the sample frames (complete rims), realigned
-    /// once on the template itself.
+    /// twice on the template itself (every bead each time: templates from half the beads in
+    /// the first two builds took the rendered bright test run's RMS from 0.103 to 0.120 px).
     fn measure_template(
         &self,
         frames: &[&Array2<f32>],
