@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 D_M, U_IF_M_S, SMOOTH_S, SWING_M = 0.0254, 0.104, 0.05, 0.0024
-# A lone sphere's settling speed in the paper pipe (README): no grain falls faster, so a top
+# A lone sphere's settling speed in the paper pipe (docs/reproduction.md): no grain falls faster, so a top
 # that does between two outputs has jumped (a thinning plug dropped out of the definition).
 GRAIN_FALL_M_S = 0.37
 
