@@ -20,7 +20,7 @@ const STEP: f64 = 0.5;
 /// Pixels fitted: those within the bead radius less this (px), clear of the silhouette's
 /// anti-aliased ramp, whose outside part belongs to whatever lies behind.
 const EDGE_PX: f64 = 0.8;
-/// Gauss–Newton iterations at most, and the first ones with Huber weights.
+/// Gauss–Newton iterations at most, and by default the first ones with Huber weights.
 const ITERATIONS: usize = 12;
 const HUBER_ITERATIONS: usize = 3;
 /// A robust pass moving the centre less than this (px) ends the fit. The tracker's error
@@ -49,6 +49,9 @@ pub struct BeadTemplate {
     fit_radius_px: f64,
     /// Contrast of the template (its 95th − 5th percentile), for the residual scale.
     contrast: f32,
+    /// Passes with Huber weights (on a checkerboard of the disc's pixels) before the Tukey
+    /// passes; [`HUBER_ITERATIONS`] unless the bead model sets fewer.
+    pub huber_passes: usize,
 }
 
 /// Result of a template fit.
@@ -304,6 +307,7 @@ impl BeadTemplate {
             half_px,
             fit_radius_px: radius_px - EDGE_PX,
             contrast,
+            huber_passes: HUBER_ITERATIONS,
         })
     }
 
@@ -356,14 +360,14 @@ impl BeadTemplate {
         for it in 0..=ITERATIONS {
             // Residual scale: noise plus a small relative mismatch of the median shape.
             let sigma = 2.0 * noise + 0.03 * (a.abs() as f32) * self.contrast;
-            let tukey = it >= HUBER_ITERATIONS;
+            let tukey = it >= self.huber_passes;
             let inlier_bound = 3.0 * sigma;
             disc = 0;
             let mut acc = LaneSums::default();
             let (x0, y0) = (cx.round() as i64, cy.round() as i64);
             // The Huber passes only bring the fit near: every other pixel (a checkerboard)
             // does that at half the cost; the Tukey passes, and the match, use them all.
-            let sparse = it < HUBER_ITERATIONS;
+            let sparse = it < self.huber_passes;
             // Template coordinates u = (px − cx + half) / STEP: with STEP = ½ px, u = 2 px +
             // u0, so the bilinear weights are the same for every pixel of the fit (no clamp:
             // the fit disc lies 1.8 px inside the template). With u0 = 2k + p the pixel px
@@ -529,7 +533,7 @@ impl BeadTemplate {
             // Once the Huber passes have brought it near, a fit on a bead already placed
             // (a weaker vote beside it) would only place it again: two thirds of the full
             // fits of a dense bed did.
-            if it + 1 == HUBER_ITERATIONS
+            if it + 1 == self.huber_passes
                 && limits
                     .claimed
                     .iter()
