@@ -28,7 +28,7 @@
 //!    levels × px), the fraction of the rim that was seen and of the disc that matched.
 
 use crate::camera::Polarity;
-use crate::template::{BeadTemplate, FitError, FitLimits, TemplateFit};
+use crate::template::{BeadTemplate, FitError, FitLimits, FitSchedule, TemplateFit};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -187,14 +187,11 @@ impl BeadModel {
         }
     }
 
-    /// Huber passes of the detection's template fits. Lit beads are brought near in two
-    /// (−4 to −8 % detection time; the bright test movies' recall and RMS within 0.001 px and
-    /// one bead); backlit silhouettes need three (with two a dark front bead of a nearly
-    /// coincident pair stopped 1.15 px off, and the rendered dark test run lost 9 beads).
-    fn huber_passes(&self) -> usize {
+    /// How the detection's template fits pass over a bead ([`FitSchedule`]).
+    fn fit_schedule(&self) -> FitSchedule {
         match self.polarity {
-            Polarity::Bright => BRIGHT_HUBER_PASSES,
-            Polarity::Dark => DARK_HUBER_PASSES,
+            Polarity::Bright => FitSchedule::lit(),
+            Polarity::Dark => FitSchedule::default(),
         }
     }
 
@@ -270,7 +267,8 @@ impl BeadModel {
                 });
             t = BeadTemplate::build(frames, &centres, self.rim_radius)?;
         }
-        t.huber_passes = self.huber_passes();
+        // The model's own realignment fits above keep the default schedule.
+        t.schedule = self.fit_schedule();
         Some(t)
     }
 
@@ -289,10 +287,6 @@ impl BeadModel {
         *radii.select_nth_unstable_by(mid, f64::total_cmp).1
     }
 }
-
-/// Huber passes of the template fits for lit and backlit beads ([`BeadModel::huber_passes`]).
-const BRIGHT_HUBER_PASSES: usize = 2;
-const DARK_HUBER_PASSES: usize = 3;
 
 /// Vote stride along the rows for bright beads ([`BeadModel::vote_stride`]).
 const BRIGHT_VOTE_STRIDE: usize = 2;

@@ -20,15 +20,46 @@ const STEP: f64 = 0.5;
 /// Pixels fitted: those within the bead radius less this (px), clear of the silhouette's
 /// anti-aliased ramp, whose outside part belongs to whatever lies behind.
 const EDGE_PX: f64 = 0.8;
-/// Gauss–Newton iterations at most, and by default the first ones with Huber weights.
+/// Gauss–Newton iterations at most.
 const ITERATIONS: usize = 12;
-const HUBER_ITERATIONS: usize = 3;
-/// A robust pass moving the centre less than this (px) ends the fit. The tracker's error
-/// is its bias (≈ 0.08 px on the benchmark scene), not the last steps of the fit: 0.05 px
-/// needs a fifth fewer passes than 0.01 px with the same recall and precision, RMS 0.098
-/// against 0.097 px on the benchmark, and every test movie's RMS within 0.003 px but the
-/// dark synthetic movie's occluded beads' (0.174 against 0.152 px, 212 beads).
-const CONVERGED_PX: f64 = 0.05;
+
+/// The passes of a template fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitSchedule {
+    /// Passes with Huber weights on a checkerboard of the disc's pixels, which only bring the
+    /// fit near, before the Tukey passes on all of them.
+    pub huber_passes: usize,
+    /// A Tukey pass moving the centre less than this (px) ends the fit.
+    pub converged_px: f64,
+}
+
+impl Default for FitSchedule {
+    /// Three Huber passes, converged at 0.05 px: what backlit silhouettes need. The tracker's
+    /// error is its bias (≈ 0.08 px on the benchmark scene then), not the last steps of the
+    /// fit: 0.05 px needed a fifth fewer passes than 0.01 px with the same recall and
+    /// precision, RMS 0.098 against 0.097 px on the benchmark, and every test movie's RMS
+    /// within 0.003 px but the dark synthetic movie's occluded beads' (0.174 against 0.152 px,
+    /// 212 beads).
+    fn default() -> Self {
+        FitSchedule {
+            huber_passes: 3,
+            converged_px: 0.05,
+        }
+    }
+}
+
+impl FitSchedule {
+    /// Lit beads: brought near in two Huber passes (−4 to −8 % of the detection's time, the
+    /// bright test movies' recall and RMS within one bead and 0.001 px; with two, a dark front
+    /// bead of a nearly coincident pair stopped 1.15 px off and the rendered dark test run
+    /// lost 9 beads, so silhouettes keep three).
+    pub fn lit() -> Self {
+        FitSchedule {
+            huber_passes: 2,
+            ..FitSchedule::default()
+        }
+    }
+}
 
 /// The appearance of one bead of the movie.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,9 +80,8 @@ pub struct BeadTemplate {
     fit_radius_px: f64,
     /// Contrast of the template (its 95th − 5th percentile), for the residual scale.
     contrast: f32,
-    /// Passes with Huber weights (on a checkerboard of the disc's pixels) before the Tukey
-    /// passes; [`HUBER_ITERATIONS`] unless the bead model sets fewer.
-    pub huber_passes: usize,
+    /// How its fits pass over the disc (the bead model sets it per polarity).
+    pub schedule: FitSchedule,
 }
 
 /// Result of a template fit.
@@ -307,7 +337,7 @@ impl BeadTemplate {
             half_px,
             fit_radius_px: radius_px - EDGE_PX,
             contrast,
-            huber_passes: HUBER_ITERATIONS,
+            schedule: FitSchedule::default(),
         })
     }
 
@@ -360,14 +390,14 @@ impl BeadTemplate {
         for it in 0..=ITERATIONS {
             // Residual scale: noise plus a small relative mismatch of the median shape.
             let sigma = 2.0 * noise + 0.03 * (a.abs() as f32) * self.contrast;
-            let tukey = it >= self.huber_passes;
+            let tukey = it >= self.schedule.huber_passes;
             let inlier_bound = 3.0 * sigma;
             disc = 0;
             let mut acc = LaneSums::default();
             let (x0, y0) = (cx.round() as i64, cy.round() as i64);
             // The Huber passes only bring the fit near: every other pixel (a checkerboard)
             // does that at half the cost; the Tukey passes, and the match, use them all.
-            let sparse = it < self.huber_passes;
+            let sparse = it < self.schedule.huber_passes;
             // Template coordinates u = (px − cx + half) / STEP: with STEP = ½ px, u = 2 px +
             // u0, so the bilinear weights are the same for every pixel of the fit (no clamp:
             // the fit disc lies 1.8 px inside the template). With u0 = 2k + p the pixel px
@@ -533,7 +563,7 @@ impl BeadTemplate {
             // Once the Huber passes have brought it near, a fit on a bead already placed
             // (a weaker vote beside it) would only place it again: two thirds of the full
             // fits of a dense bed did.
-            if it + 1 == self.huber_passes
+            if it + 1 == self.schedule.huber_passes
                 && limits
                     .claimed
                     .iter()
@@ -541,7 +571,7 @@ impl BeadTemplate {
             {
                 return Err(FitError::Claimed);
             }
-            if tukey && d[0].hypot(d[1]) < CONVERGED_PX {
+            if tukey && d[0].hypot(d[1]) < self.schedule.converged_px {
                 break;
             }
         }
