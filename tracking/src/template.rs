@@ -259,6 +259,17 @@ impl LaneSums {
     }
 }
 
+/// An integer whose order is `f32::total_cmp`'s (the transform that method applies).
+fn total_order_key(v: f32) -> i32 {
+    let bits = v.to_bits() as i32;
+    bits ^ (((bits >> 31) as u32) >> 1) as i32
+}
+
+/// The f32 of a [`total_order_key`] (the transform is its own inverse).
+fn from_total_order_key(key: i32) -> f32 {
+    f32::from_bits((key ^ (((key >> 31) as u32) >> 1) as i32) as u32)
+}
+
 /// Bilinear sample of an image; `None` outside it.
 fn sample(img: &Array2<f32>, x: f64, y: f64) -> Option<f32> {
     let (h, w) = img.dim();
@@ -290,7 +301,7 @@ impl BeadTemplate {
         let mut values = vec![0.0f32; n * n];
         values.par_chunks_mut(n).enumerate().for_each_init(
             || Vec::with_capacity(count),
-            |column: &mut Vec<f32>, (j, row)| {
+            |column: &mut Vec<i32>, (j, row)| {
                 for (i, value) in row.iter_mut().enumerate() {
                     let (qx, qy) = (i as f64 * STEP - half_px, j as f64 * STEP - half_px);
                     if qx.hypot(qy) > radius_px + 0.5 {
@@ -298,16 +309,16 @@ impl BeadTemplate {
                     }
                     column.clear();
                     for (img, cs) in frames.iter().zip(centres) {
-                        column.extend(
-                            cs.iter()
-                                .filter_map(|&(cx, cy)| sample(img, cx + qx, cy + qy)),
-                        );
+                        column.extend(cs.iter().filter_map(|&(cx, cy)| {
+                            sample(img, cx + qx, cy + qy).map(total_order_key)
+                        }));
                     }
                     if column.is_empty() {
                         continue;
                     }
+                    // The median in `f32::total_cmp`'s order, selected on integer keys.
                     let mid = column.len() / 2;
-                    *value = *column.select_nth_unstable_by(mid, f32::total_cmp).1;
+                    *value = from_total_order_key(*column.select_nth_unstable(mid).1);
                 }
             },
         );
@@ -662,6 +673,31 @@ fn solve4(mut m: [[f64; 4]; 4], mut g: [f64; 4]) -> Option<[f64; 4]> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn total_order_keys_sort_as_total_cmp_and_invert() {
+        let vals = [
+            -1.5f32,
+            -0.0,
+            0.0,
+            1e-30,
+            0.25,
+            3.0,
+            -7.0,
+            f32::MAX,
+            f32::MIN,
+        ];
+        for &a in &vals {
+            assert_eq!(
+                super::from_total_order_key(super::total_order_key(a)).to_bits(),
+                a.to_bits()
+            );
+            for &b in &vals {
+                let (ka, kb) = (super::total_order_key(a), super::total_order_key(b));
+                assert_eq!(ka.cmp(&kb), a.total_cmp(&b));
+            }
+        }
+    }
+
     #[test]
     fn integer_ceil_and_floor_match_the_library() {
         for v in [
