@@ -259,15 +259,20 @@ impl LaneSums {
     }
 }
 
-/// An integer whose order is `f32::total_cmp`'s (the transform that method applies).
-fn total_order_key(v: f32) -> i32 {
-    let bits = v.to_bits() as i32;
+/// `f32::total_cmp`'s transform of an f32's bits (negative values' magnitude bits flipped):
+/// its own inverse.
+fn total_order_flip(bits: i32) -> i32 {
     bits ^ (((bits >> 31) as u32) >> 1) as i32
 }
 
-/// The f32 of a [`total_order_key`] (the transform is its own inverse).
+/// An integer whose order is `f32::total_cmp`'s.
+fn total_order_key(v: f32) -> i32 {
+    total_order_flip(v.to_bits() as i32)
+}
+
+/// The f32 of a [`total_order_key`].
 fn from_total_order_key(key: i32) -> f32 {
-    f32::from_bits((key ^ (((key >> 31) as u32) >> 1) as i32) as u32)
+    f32::from_bits(total_order_flip(key) as u32)
 }
 
 /// Bilinear sample of an image; `None` outside it.
