@@ -438,7 +438,11 @@ impl BeadTemplate {
             } else {
                 (&self.phases, self.half_n as i64, 1)
             };
-            let parts = split.len() as i64;
+            // Steps and splits are powers of two: shifts and masks, not the integer divisions
+            // (tens of cycles each, several per disc row) that run-time divisors compile to.
+            debug_assert!(split.len().is_power_of_two() && (step == 1 || step == 2));
+            let (parts_log2, step_log2) = (split.len().trailing_zeros(), (step - 1) as u32);
+            let parts_mask = split.len() as i64 - 1;
             for py in y0 - ri..=y0 + ri {
                 let qy = py as f64 - cy;
                 let span2 = r * r - qy * qy;
@@ -464,7 +468,7 @@ impl BeadTemplate {
                 disc += if first > hi {
                     0
                 } else {
-                    ((hi - first) / step + 1) as usize
+                    (((hi - first) >> step_log2) + 1) as usize
                 };
                 if py < 0 || py >= h as i64 {
                     continue;
@@ -474,7 +478,7 @@ impl BeadTemplate {
                 if hi < first {
                     continue;
                 }
-                let count = ((hi - first) / step + 1) as usize;
+                let count = (((hi - first) >> step_log2) + 1) as usize;
                 let row = &pix[py as usize * w..(py as usize + 1) * w];
                 // The first pass brings the disc's pixels in from the frame (which does not fit
                 // the core's cache): ask for the row two ahead while this one is summed.
@@ -494,8 +498,9 @@ impl BeadTemplate {
                 let col = 2 * first + iu0;
                 let v = 2 * py + iv0;
                 let t_run = |col: i64, v: i64| {
-                    let start = (v * per_row + col.div_euclid(parts)) as usize;
-                    &split[col.rem_euclid(parts) as usize][start..]
+                    // col.div_euclid(parts) and col.rem_euclid(parts), negative col included.
+                    let start = (v * per_row + (col >> parts_log2)) as usize;
+                    &split[(col & parts_mask) as usize][start..]
                 };
                 let (a_run, b_run) = (t_run(col, v), t_run(col + 1, v));
                 let (c_run, d_run) = (t_run(col, v + 1), t_run(col + 1, v + 1));
