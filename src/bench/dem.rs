@@ -17,9 +17,13 @@ pub struct DemBenchArgs {
     /// Settling steps before the timed segment (dt = 1e-6 s).
     #[arg(long, default_value_t = 300_000)]
     pub steps: u64,
-    /// Timed steps in the settled state.
+    /// Timed steps in the settled state, per segment.
     #[arg(long, default_value_t = 20_000)]
     pub timed_steps: u64,
+    /// Timed segments, one after another, for fluidbed and for LIGGGHTS alike; each side's
+    /// fastest is compared (a segment's cost only rises with what else the machine does).
+    #[arg(long, default_value_t = 5)]
+    pub segments: u32,
     /// fluidbed worker threads to measure (comma list).
     #[arg(long, default_value = "1,2", value_delimiter = ',')]
     pub threads: Vec<usize>,
@@ -35,10 +39,13 @@ pub struct DemBenchArgs {
     pub trios: bool,
 }
 
-/// LIGGGHTS' figures from its log: µs/step of the last run and the settled z_max, z_mean.
-#[derive(Debug, Clone, Copy)]
+/// LIGGGHTS' figures from its log: µs/step of the fastest timed segment and the settled
+/// z_max, z_mean.
+#[derive(Debug, Clone)]
 struct Reference {
     us_per_step: f64,
+    /// µs/step of every timed segment, in order.
+    segment_us_per_step: Vec<f64>,
     /// Spheres ("atoms") in the timed run: insert/pack may place fewer than asked.
     atoms: usize,
     z_max_m: Option<f64>,
@@ -73,10 +80,10 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
         let input = path
             .file_name()
             .map_or("?".into(), |f| f.to_string_lossy().to_string());
-        let (steps, timed_steps) = if unit == "trio" {
-            (base.settle_steps, base.timed_steps)
+        let (steps, timed_steps, segments) = if unit == "trio" {
+            (base.settle_steps, base.timed_steps, 1)
         } else {
-            (a.steps, a.timed_steps)
+            (a.steps, a.timed_steps, a.segments.max(1))
         };
         println!("\n== {input} ({} {unit}s) ==", base.count);
         let mut best_ours: Option<(usize, BenchResult)> = None;
@@ -84,13 +91,15 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
             let b = SettleBench {
                 settle_steps: steps,
                 timed_steps,
+                segments,
                 threads: t,
                 ..base.clone()
             };
             let r = b.run();
             println!(
-                "fluidbed {t} thread(s): {:.1} µs/step, {:.2} M {unit}-steps/s, z_max {:.4} m, z_mean {:.4} m ({} pairs; settling took {:.1} s)",
+                "fluidbed {t} thread(s): {:.1} µs/step{}, {:.2} M {unit}-steps/s, z_max {:.4} m, z_mean {:.4} m ({} pairs; settling took {:.1} s)",
                 r.us_per_step,
+                segment_spread(&r.segment_us_per_step),
                 r.element_steps_per_s / 1e6,
                 r.z_max_m,
                 r.z_mean_m,
@@ -127,12 +136,13 @@ pub fn run(a: &DemBenchArgs) -> CliResult {
             runs.push(("mpirun -np 2".to_string(), 2));
         }
         for (label, np) in runs {
-            match liggghts(&path, np, steps, timed_steps) {
+            match liggghts(&path, np, steps, (timed_steps, segments)) {
                 Ok(r) => {
                     let per_element = base.shape.spheres() as f64;
                     println!(
-                        "LIGGGHTS {label}: {:.1} µs/step with {} spheres, {:.2} M {unit}-steps/s, z_max {}, z_mean {}",
+                        "LIGGGHTS {label}: {:.1} µs/step{} with {} spheres, {:.2} M {unit}-steps/s, z_max {}, z_mean {}",
                         r.us_per_step,
+                        segment_spread(&r.segment_us_per_step),
                         r.atoms,
                         r.atoms as f64 / per_element / r.us_per_step,
                         r.z_max_m.map_or("-".into(), |z| format!("{z:.4} m")),
@@ -197,9 +207,52 @@ fn settled_height_line(ours: &BenchResult, label: &str, r: &Reference) -> String
     )
 }
 
-fn liggghts(input: &Path, np: usize, steps: u64, timed: u64) -> Result<Reference, String> {
+/// " (fastest of N timed segments; median M, slowest S)" when there were several.
+fn segment_spread(us: &[f64]) -> String {
+    if us.len() < 2 {
+        return String::new();
+    }
+    let mut sorted = us.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    format!(
+        " (fastest of {} timed segments; median {:.1}, slowest {:.1})",
+        sorted.len(),
+        sorted[sorted.len() / 2],
+        sorted[sorted.len() - 1]
+    )
+}
+
+/// The input with its timed run (`run ${NSTEPS2}`) repeated `segments` times.
+fn with_segments(input: &str, segments: u32) -> Result<String, String> {
+    let is_timed = |l: &str| {
+        let w: Vec<&str> = l.split_whitespace().collect();
+        w == ["run", "${NSTEPS2}"]
+    };
+    if !input.lines().any(is_timed) {
+        return Err("the input has no `run ${NSTEPS2}` line (the timed segment)".into());
+    }
+    let mut out = String::with_capacity(input.len() + 32 * segments as usize);
+    for line in input.lines() {
+        let copies = if is_timed(line) { segments.max(1) } else { 1 };
+        for _ in 0..copies {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    Ok(out)
+}
+
+fn liggghts(
+    input: &Path,
+    np: usize,
+    steps: u64,
+    (timed, segments): (u64, u32),
+) -> Result<Reference, String> {
     let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
-    let input = std::fs::canonicalize(input).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(input).map_err(|e| format!("{}: {e}", input.display()))?;
+    let text = with_segments(&text, segments).map_err(|e| format!("{}: {e}", input.display()))?;
+    let input = dir.path().join("in.bench");
+    std::fs::write(&input, text).map_err(|e| e.to_string())?;
     let mut cmd = if np > 1 {
         let mut c = Command::new("mpirun");
         c.args([
@@ -242,10 +295,10 @@ fn liggghts(input: &Path, np: usize, steps: u64, timed: u64) -> Result<Reference
     parse_log(&log, timed).ok_or_else(|| "no `Loop time` for the timed segment in its log".into())
 }
 
-/// Reads "Loop time of T on P procs for N steps" of the timed run and the last thermo row's
+/// Reads "Loop time of T on P procs for N steps" of the timed runs and the last thermo row's
 /// c_zmax/c_zavg columns (when the input prints them).
 fn parse_log(log: &str, timed: u64) -> Option<Reference> {
-    let mut us = None;
+    let mut segment_us_per_step = Vec::new();
     let mut header: Vec<&str> = vec![];
     let mut zmax = None;
     let mut zavg = None;
@@ -260,7 +313,7 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
             let t: f64 = w.get(3)?.parse().ok()?;
             let n: u64 = w.get(8)?.parse().ok()?;
             if n == timed {
-                us = Some(t * 1e6 / n as f64);
+                segment_us_per_step.push(t * 1e6 / n as f64);
                 atoms = w.get(11).and_then(|a| a.parse().ok()).unwrap_or(0);
             }
             header.clear();
@@ -276,8 +329,10 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
             }
         }
     }
+    let us_per_step = segment_us_per_step.iter().copied().reduce(f64::min)?;
     Some(Reference {
-        us_per_step: us?,
+        us_per_step,
+        segment_us_per_step,
         atoms,
         z_max_m: zmax,
         z_mean_m: zavg,
@@ -299,9 +354,32 @@ mod tests {
     }
 
     #[test]
+    fn the_fastest_of_the_timed_segments_is_the_figure() {
+        let log = "Loop time of 30.0 on 1 procs for 300000 steps with 600 atoms\n\
+                   Loop time of 2.4 on 1 procs for 20000 steps with 600 atoms\n\
+                   Loop time of 2.0 on 1 procs for 20000 steps with 600 atoms\n\
+                   Loop time of 2.2 on 1 procs for 20000 steps with 600 atoms\n";
+        let r = parse_log(log, 20000).unwrap();
+        assert!((r.us_per_step - 100.0).abs() < 1e-9);
+        assert_eq!(r.segment_us_per_step.len(), 3);
+        assert!(segment_spread(&r.segment_us_per_step).contains("median 110.0, slowest 120.0"));
+    }
+
+    #[test]
+    fn the_timed_run_is_repeated_and_nothing_else() {
+        let input = "run  1\nrun  ${NSTEPS}\n# timing\nrun  ${NSTEPS2}\ndump d1 all\nrun 0\n";
+        let out = with_segments(input, 3).unwrap();
+        assert_eq!(out.matches("${NSTEPS2}").count(), 3);
+        assert_eq!(out.matches("${NSTEPS}\n").count(), 1);
+        assert!(out.ends_with("dump d1 all\nrun 0\n"));
+        assert!(with_segments("run 1\n", 3).is_err());
+    }
+
+    #[test]
     fn the_settled_bed_is_compared_by_mean_and_top_height() {
         let ours = BenchResult {
             us_per_step: 60.0,
+            segment_us_per_step: vec![60.0],
             element_steps_per_s: 1e7,
             z_max_m: 0.1337,
             z_mean_m: 0.0668,
@@ -311,6 +389,7 @@ mod tests {
         };
         let r = Reference {
             us_per_step: 122.2,
+            segment_us_per_step: vec![122.2],
             atoms: 600,
             z_max_m: Some(0.1307),
             z_mean_m: Some(0.0658),

@@ -23,6 +23,10 @@ pub struct SettleBench {
     pub settle_steps: u64,
     /// Timed steps in the settled state (LIGGGHTS `NSTEPS2`).
     pub timed_steps: u64,
+    /// Timed segments of `timed_steps`, one after another (default 1). The figure is the
+    /// fastest: this host's speed swings 1.5× within minutes, and a segment's cost only ever
+    /// rises with what else the machine does.
+    pub segments: u32,
     /// Worker threads.
     pub threads: usize,
     /// Insertion seed.
@@ -34,9 +38,11 @@ pub struct SettleBench {
 /// What a benchmark measured.
 #[derive(Debug, Clone)]
 pub struct BenchResult {
-    /// Wall µs per step in the timed (dense) segment.
+    /// Wall µs per step in the fastest timed (dense) segment.
     pub us_per_step: f64,
-    /// Elements × steps per second in the timed segment.
+    /// Wall µs per step of every timed segment, in order.
+    pub segment_us_per_step: Vec<f64>,
+    /// Elements × steps per second in the fastest timed segment.
     pub element_steps_per_s: f64,
     /// Highest sphere centre after settling (m) — LIGGGHTS `c_zmax`.
     pub z_max_m: f64,
@@ -59,6 +65,7 @@ impl SettleBench {
             count: 600,
             settle_steps: 300_000,
             timed_steps: 20_000,
+            segments: 1,
             threads: 1,
             seed: 1,
             insert_top_m: 0.39,
@@ -132,12 +139,20 @@ impl SettleBench {
             dem.step();
         }
         let settle_wall_s = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        for _ in 0..self.timed_steps {
-            dem.step();
-        }
-        let timed = t1.elapsed().as_secs_f64();
-        // Heights and pairs are those of the timed segment's end.
+        let segment_us_per_step: Vec<f64> = (0..self.segments.max(1))
+            .map(|_| {
+                let t1 = Instant::now();
+                for _ in 0..self.timed_steps {
+                    dem.step();
+                }
+                t1.elapsed().as_secs_f64() * 1e6 / self.timed_steps.max(1) as f64
+            })
+            .collect();
+        let us_per_step = segment_us_per_step
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        // Heights and pairs are those of the last timed segment's end.
         let z = &dem.spheres.pos;
         let z_max_m = z.iter().map(|p| p.z).fold(f64::MIN, f64::max);
         let z_mean_m = z.iter().map(|p| p.z).sum::<f64>() / z.len().max(1) as f64;
@@ -147,8 +162,9 @@ impl SettleBench {
             dem.step();
         }
         BenchResult {
-            us_per_step: timed * 1e6 / self.timed_steps.max(1) as f64,
-            element_steps_per_s: (dem.body_count() as f64 * self.timed_steps as f64) / timed,
+            us_per_step,
+            segment_us_per_step,
+            element_steps_per_s: dem.body_count() as f64 / us_per_step * 1e6,
             z_max_m,
             z_mean_m,
             pairs,
