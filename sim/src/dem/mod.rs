@@ -956,7 +956,9 @@ impl FinishChunk<'_> {
             let kg = self.s_first + k;
             let mut f = Vector3::zeros();
             let mut tq = Vector3::zeros();
-            for buf in scratch {
+            // Worker by worker in order (the same sums): a worker's `acc` holds nothing
+            // below its first sphere, and adding its zeros changed no bit.
+            for buf in scratch.iter().filter(|b| kg >= b.from) {
                 f += buf.acc[kg].0;
                 tq += buf.acc[kg].1;
             }
@@ -1197,8 +1199,11 @@ impl WallReach {
 #[derive(Debug, Clone, Default)]
 #[repr(align(128))]
 struct ForceScratch {
-    /// Force and torque accumulated on each sphere.
+    /// Force and torque accumulated on each sphere, from sphere `from` on.
     acc: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The worker's first sphere: it writes its own spheres and their partners j > i only,
+    /// so `acc` below `from` is stale and never read (nor cleared).
+    from: usize,
     /// Total force of each wall on this worker's spheres (N).
     wall_force: [Vector3<f64>; WALLS],
     /// This step's contacts: sphere pairs first, then wall contacts.
@@ -1241,10 +1246,12 @@ impl ForceContext<'_> {
         sc: &mut ForceScratch,
     ) {
         let dt = self.params.dt_s;
-        // Each worker clears its own buffer: its lines stay in that core's cache.
-        sc.acc.clear();
+        // Each worker clears its own buffer (its lines stay in that core's cache), from its
+        // first sphere on: it writes nothing below.
         sc.acc
             .resize(self.pos.len(), (Vector3::zeros(), Vector3::zeros()));
+        sc.acc[lo..].fill((Vector3::zeros(), Vector3::zeros()));
+        sc.from = lo;
         sc.wall_force = [Vector3::zeros(); WALLS];
         let pair_base = self.start[lo];
         let batch = &mut sc.batch;
@@ -1257,6 +1264,7 @@ impl ForceContext<'_> {
             let wi = self.omega[self.sph_body[i] as usize];
             for k in self.start[i]..self.start[i + 1] {
                 let j = self.partner[k] as usize;
+                debug_assert!(j > i, "the list holds pairs i < j (ForceScratch::from)");
                 let d = self.pos[j] - pi;
                 let rj = self.radius[j];
                 let rsum = ri + rj;
