@@ -49,9 +49,22 @@ impl NeighborList {
             return true;
         }
         let lim2 = 0.25 * self.skin_m * self.skin_m;
-        pos.iter()
-            .zip(&self.ref_pos)
-            .any(|(p, r)| (p - r).norm_squared() > lim2)
+        // The largest displacement, on eight independent running maxima without an early exit
+        // (a branch per sphere kept `any` scalar; between rebuilds every sphere is read anyway).
+        let mut worst = [0.0f64; 8];
+        let (chunks, rest) = (pos.chunks_exact(8), pos.len() % 8);
+        let split = pos.len() - rest;
+        for (ps, rs) in chunks.zip(self.ref_pos.chunks_exact(8)) {
+            for l in 0..8 {
+                let d2 = (ps[l] - rs[l]).norm_squared();
+                worst[l] = if d2 > worst[l] { d2 } else { worst[l] };
+            }
+        }
+        let tail = pos[split..]
+            .iter()
+            .zip(&self.ref_pos[split..])
+            .any(|(p, r)| (p - r).norm_squared() > lim2);
+        tail || worst.iter().any(|&d2| d2 > lim2)
     }
 
     /// Rebuilds the list, carrying over the shear history of pairs that stay listed.
