@@ -1121,10 +1121,20 @@ fn chunk_spheres(first: &[u32], i: usize, s_first: usize, s_end: usize) -> std::
     k0..k1
 }
 
-/// Contiguous body ranges, one per thread, and the sphere ranges they own.
+/// Contiguous body ranges, one per thread, and the sphere ranges they own. Inner bounds fall
+/// on multiples of [`LANES`] bodies: every chunk's lane blocks are whole (no bodies left to
+/// the one-by-one path at a bound), and the two workers beside a bound share fewer cache lines.
 fn body_ranges(first_sphere: &[u32], n_spheres: usize, threads: usize) -> (Vec<usize>, Vec<usize>) {
     let nb = first_sphere.len();
-    let bodies: Vec<usize> = (0..=threads).map(|t| nb * t / threads).collect();
+    let bodies: Vec<usize> = (0..=threads)
+        .map(|t| {
+            if t == threads {
+                nb
+            } else {
+                nb * t / threads / LANES * LANES
+            }
+        })
+        .collect();
     let spheres = bodies
         .iter()
         .map(|&b| first_sphere.get(b).map_or(n_spheres, |&f| f as usize))
