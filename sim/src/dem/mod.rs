@@ -1218,11 +1218,9 @@ struct ForceScratch {
     wall_force: [Vector3<f64>; WALLS],
     /// This step's contacts: sphere pairs first, then wall contacts.
     batch: ContactBatch,
-    /// Sphere i of each contact, and j (pairs) or the wall (walls).
-    i: Vec<u32>,
-    j: Vec<u32>,
-    /// Where each contact's history lives: pair index (pairs) or this worker's sphere.
-    slot: Vec<u32>,
+    /// Per contact: sphere i; j (pairs) or the wall (walls); and where its history lives,
+    /// the pair index (pairs) or this worker's sphere (walls). One push per contact.
+    who: Vec<[u32; 3]>,
 }
 
 /// Read-only view of what the force loop needs.
@@ -1266,9 +1264,7 @@ impl ForceContext<'_> {
         let pair_base = self.start[lo];
         let batch = &mut sc.batch;
         batch.clear();
-        sc.i.clear();
-        sc.j.clear();
-        sc.slot.clear();
+        sc.who.clear();
         for i in lo..hi {
             let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
             let wi = self.omega[self.sph_body[i] as usize];
@@ -1295,9 +1291,7 @@ impl ForceContext<'_> {
                     w_j: self.omega[self.sph_body[j] as usize],
                     shear: shear[k - pair_base],
                 });
-                sc.i.push(i as u32);
-                sc.j.push(j as u32);
-                sc.slot.push((k - pair_base) as u32);
+                sc.who.push([i as u32, j as u32, (k - pair_base) as u32]);
             }
         }
         let pairs = batch.len();
@@ -1331,9 +1325,7 @@ impl ForceContext<'_> {
                     w_j: Vector3::zeros(),
                     shear: hist[wall as usize],
                 });
-                sc.i.push(i as u32);
-                sc.j.push(wall as u32);
-                sc.slot.push((i - lo) as u32);
+                sc.who.push([i as u32, wall as u32, (i - lo) as u32]);
             }
             for (w, t) in touched.iter().enumerate() {
                 if !t {
@@ -1349,7 +1341,7 @@ impl ForceContext<'_> {
         // A sphere's pairs are consecutive: sum them here, add to `acc` once.
         let (mut cur, mut f_i, mut tq_sum) = (usize::MAX, Vector3::zeros(), Vector3::zeros());
         for c in 0..pairs {
-            let (i, j) = (sc.i[c] as usize, sc.j[c] as usize);
+            let [i, j, slot] = sc.who[c].map(|v| v as usize);
             if i != cur {
                 if let Some(a) = acc.get_mut(cur) {
                     a.0 += f_i;
@@ -1358,7 +1350,7 @@ impl ForceContext<'_> {
                 (cur, f_i, tq_sum) = (i, Vector3::zeros(), Vector3::zeros());
             }
             let [f, tq_i, tq_j, sh] = batch.result(c);
-            shear[sc.slot[c] as usize] = sh;
+            shear[slot] = sh;
             f_i += f;
             tq_sum += tq_i;
             acc[j].0 -= f;
@@ -1369,9 +1361,9 @@ impl ForceContext<'_> {
             a.1 += tq_sum;
         }
         for c in pairs..pairs + walls {
-            let (i, wall) = (sc.i[c] as usize, sc.j[c] as usize);
+            let [i, wall, slot] = sc.who[c].map(|v| v as usize);
             let [f, tq_i, _, sh] = batch.result(walls_from + c - pairs);
-            wall_shear[sc.slot[c] as usize][wall] = sh;
+            wall_shear[slot][wall] = sh;
             sc.wall_force[wall] += f;
             acc[i].0 += f;
             acc[i].1 += tq_i;
