@@ -164,11 +164,11 @@ impl BeadModel {
             return None;
         }
         let noise = noise_level(first);
-        let polarity = match polarity {
-            Some(p) => p,
+        // Choosing the polarity builds both untrained models; the winner's is kept.
+        let mut model = match polarity {
+            Some(p) => BeadModel::untrained(frames, p, horizontal, noise, params),
             None => choose_polarity(frames, horizontal, noise, params),
         };
-        let mut model = BeadModel::untrained(frames, polarity, horizontal, noise, params);
         model.vote_ref = model.measure_vote_ref(frames, params);
         model.rim_radius = model.measure_rim_radius(frames, params);
         model.template = model.measure_template(frames, params);
@@ -340,13 +340,14 @@ fn background_profile(frames: &[&Array2<f32>], polarity: Polarity, horizontal: b
         .collect()
 }
 
-/// Bright or dark: whichever sign of gradient voting piles up the stronger peaks.
+/// Bright or dark: whichever sign of gradient voting piles up the stronger peaks; returns the
+/// untrained model of that polarity (built for the scoring, not built again).
 fn choose_polarity(
     frames: &[&Array2<f32>],
     horizontal: bool,
     noise: f32,
     params: &DetectParams,
-) -> Polarity {
+) -> BeadModel {
     // Peaks half a diameter apart: a ring of votes round a bead of the wrong sign must not
     // count as several beads.
     let params = &DetectParams {
@@ -367,14 +368,15 @@ fn choose_polarity(
             v.sort_by(|a, b| b.total_cmp(a));
             total += v.iter().take(30).map(|&x| f64::from(x)).sum::<f64>();
         }
-        total
+        (total, model)
     };
     // The two scores on two threads (each its own workspace).
-    let (bright, dark) = rayon::join(|| score(Polarity::Bright), || score(Polarity::Dark));
+    let ((bright, lit), (dark, backlit)) =
+        rayon::join(|| score(Polarity::Bright), || score(Polarity::Dark));
     if dark > bright {
-        Polarity::Dark
+        backlit
     } else {
-        Polarity::Bright
+        lit
     }
 }
 
