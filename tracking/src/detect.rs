@@ -28,6 +28,7 @@
 //!    levels × px), the fraction of the rim that was seen and of the disc that matched.
 
 use crate::camera::Polarity;
+use crate::order_key::{from_total_order_key, total_order_key};
 use crate::template::{BeadTemplate, FitError, FitLimits, FitSchedule, TemplateFit};
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -329,13 +330,14 @@ fn background_profile(frames: &[&Array2<f32>], polarity: Polarity, horizontal: b
             buf.clear();
             for f in frames {
                 if horizontal {
-                    buf.extend(f.row(t).iter().copied());
+                    buf.extend(f.row(t).iter().copied().map(total_order_key));
                 } else {
-                    buf.extend(f.column(t).iter().copied());
+                    buf.extend(f.column(t).iter().copied().map(total_order_key));
                 }
             }
+            // The percentile in `f32::total_cmp`'s order, selected on integer keys.
             let k = ((buf.len() - 1) as f64 * q).round() as usize;
-            *buf.select_nth_unstable_by(k, f32::total_cmp).1
+            from_total_order_key(*buf.select_nth_unstable(k).1)
         })
         .collect()
 }

@@ -13,6 +13,7 @@ pub mod link;
 pub mod montage;
 pub mod movie_replay;
 pub mod movie_writer;
+mod order_key;
 pub mod phi_field;
 pub mod preview;
 pub mod render;

@@ -12,6 +12,7 @@
 //! different depths whose outlines have little or inverted contrast (a dark limb against a
 //! lit bead behind), where an outline fit alone finds several circles.
 
+use crate::order_key::{from_total_order_key, total_order_key};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -257,22 +258,6 @@ impl LaneSums {
         let rj = self.rj.each_ref().map(sum);
         (m, [rj[0], rj[1], rj[2], sum(&self.r)])
     }
-}
-
-/// `f32::total_cmp`'s transform of an f32's bits (negative values' magnitude bits flipped):
-/// its own inverse.
-fn total_order_flip(bits: i32) -> i32 {
-    bits ^ (((bits >> 31) as u32) >> 1) as i32
-}
-
-/// An integer whose order is `f32::total_cmp`'s.
-fn total_order_key(v: f32) -> i32 {
-    total_order_flip(v.to_bits() as i32)
-}
-
-/// The f32 of a [`total_order_key`].
-fn from_total_order_key(key: i32) -> f32 {
-    f32::from_bits(total_order_flip(key) as u32)
 }
 
 /// Bilinear sample of an image; `None` outside it.
@@ -683,31 +668,6 @@ fn solve4(mut m: [[f64; 4]; 4], mut g: [f64; 4]) -> Option<[f64; 4]> {
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn total_order_keys_sort_as_total_cmp_and_invert() {
-        let vals = [
-            -1.5f32,
-            -0.0,
-            0.0,
-            1e-30,
-            0.25,
-            3.0,
-            -7.0,
-            f32::MAX,
-            f32::MIN,
-        ];
-        for &a in &vals {
-            assert_eq!(
-                super::from_total_order_key(super::total_order_key(a)).to_bits(),
-                a.to_bits()
-            );
-            for &b in &vals {
-                let (ka, kb) = (super::total_order_key(a), super::total_order_key(b));
-                assert_eq!(ka.cmp(&kb), a.total_cmp(&b));
-            }
-        }
-    }
-
     #[test]
     fn integer_ceil_and_floor_match_the_library() {
         for v in [
