@@ -292,12 +292,14 @@ fn liggghts(
             t0.elapsed().as_secs_f64()
         ));
     }
-    parse_log(&log, timed).ok_or_else(|| "no `Loop time` for the timed segment in its log".into())
+    parse_log(&log, (timed, segments))
+        .ok_or_else(|| "no `Loop time` for the timed segment in its log".into())
 }
 
-/// Reads "Loop time of T on P procs for N steps" of the timed runs and the last thermo row's
-/// c_zmax/c_zavg columns (when the input prints them).
-fn parse_log(log: &str, timed: u64) -> Option<Reference> {
+/// Reads "Loop time of T on P procs for N steps" of the last `segments` runs of `timed` steps
+/// (the timed runs end the input: a settling run of as many steps before them is not one) and
+/// the last thermo row's c_zmax/c_zavg columns (when the input prints them).
+fn parse_log(log: &str, (timed, segments): (u64, u32)) -> Option<Reference> {
     let mut segment_us_per_step = Vec::new();
     let mut header: Vec<&str> = vec![];
     let mut zmax = None;
@@ -329,6 +331,8 @@ fn parse_log(log: &str, timed: u64) -> Option<Reference> {
             }
         }
     }
+    let before = segment_us_per_step.len().saturating_sub(segments as usize);
+    segment_us_per_step.drain(..before);
     let us_per_step = segment_us_per_step.iter().copied().reduce(f64::min)?;
     Some(Reference {
         us_per_step,
@@ -346,7 +350,7 @@ mod tests {
     #[test]
     fn reads_a_liggghts_log() {
         let log = "    Step    Atoms  KinEng  rke  zmax  zavg  CPU \n  300001 600 1e-9 1e-10 0.1333 0.0670 30.1 \nLoop time of 2.032 on 1 procs for 20000 steps with 600 atoms, finish time x\n";
-        let r = parse_log(log, 20000).unwrap();
+        let r = parse_log(log, (20000, 1)).unwrap();
         assert!((r.us_per_step - 101.6).abs() < 1e-9);
         assert_eq!(r.z_max_m, Some(0.1333));
         assert_eq!(r.z_mean_m, Some(0.0670));
@@ -359,10 +363,17 @@ mod tests {
                    Loop time of 2.4 on 1 procs for 20000 steps with 600 atoms\n\
                    Loop time of 2.0 on 1 procs for 20000 steps with 600 atoms\n\
                    Loop time of 2.2 on 1 procs for 20000 steps with 600 atoms\n";
-        let r = parse_log(log, 20000).unwrap();
+        let r = parse_log(log, (20000, 3)).unwrap();
         assert!((r.us_per_step - 100.0).abs() < 1e-9);
         assert_eq!(r.segment_us_per_step.len(), 3);
         assert!(segment_spread(&r.segment_us_per_step).contains("median 110.0, slowest 120.0"));
+        // Settling as long as a timed segment (`--steps` = `--timed-steps`) is not one of them.
+        let log = "Loop time of 1.0 on 1 procs for 20000 steps with 600 atoms\n\
+                   Loop time of 2.4 on 1 procs for 20000 steps with 600 atoms\n\
+                   Loop time of 2.2 on 1 procs for 20000 steps with 600 atoms\n";
+        let r = parse_log(log, (20000, 2)).unwrap();
+        assert_eq!(r.segment_us_per_step, vec![120.0, 110.0]);
+        assert!((r.us_per_step - 110.0).abs() < 1e-9);
     }
 
     #[test]
