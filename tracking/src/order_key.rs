@@ -1,6 +1,7 @@
 //! f32 values as integers in `f32::total_cmp`'s order: the tracker's medians and percentiles
-//! select on these keys, an integer comparison where `total_cmp` branches on the sign (the
-//! same element is selected, so the same bits come out).
+//! select on these keys, so the bit transform `total_cmp` applies to both sides of every
+//! comparison is done once per value (the same element is selected, so the same bits come
+//! out).
 
 /// `f32::total_cmp`'s transform of an f32's bits (negative values' magnitude bits flipped):
 /// its own inverse.

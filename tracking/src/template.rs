@@ -398,7 +398,7 @@ impl BeadTemplate {
             let (x0, y0) = (cx.round() as i64, cy.round() as i64);
             // The Huber passes only bring the fit near: every other pixel (a checkerboard)
             // does that at half the cost; the Tukey passes, and the match, use them all.
-            let sparse = it < self.schedule.huber_passes;
+            let sparse = !tukey;
             // Template coordinates u = (px − cx + half) / STEP: with STEP = ½ px, u = 2 px +
             // u0, so the bilinear weights are the same for every pixel of the fit (no clamp:
             // the fit disc lies 1.8 px inside the template). With u0 = 2k + p the pixel px

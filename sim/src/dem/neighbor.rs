@@ -52,18 +52,18 @@ impl NeighborList {
         // The largest displacement, on eight independent running maxima without an early exit
         // (a branch per sphere kept `any` scalar; between rebuilds every sphere is read anyway).
         let mut worst = [0.0f64; 8];
-        let (chunks, rest) = (pos.chunks_exact(8), pos.len() % 8);
-        let split = pos.len() - rest;
-        for (ps, rs) in chunks.zip(self.ref_pos.chunks_exact(8)) {
+        let (ps, rs) = (pos.chunks_exact(8), self.ref_pos.chunks_exact(8));
+        let tail = ps
+            .remainder()
+            .iter()
+            .zip(rs.remainder())
+            .any(|(p, r)| (p - r).norm_squared() > lim2);
+        for (p8, r8) in ps.zip(rs) {
             for l in 0..8 {
-                let d2 = (ps[l] - rs[l]).norm_squared();
+                let d2 = (p8[l] - r8[l]).norm_squared();
                 worst[l] = if d2 > worst[l] { d2 } else { worst[l] };
             }
         }
-        let tail = pos[split..]
-            .iter()
-            .zip(&self.ref_pos[split..])
-            .any(|(p, r)| (p - r).norm_squared() > lim2);
         tail || worst.iter().any(|&d2| d2 > lim2)
     }
 
