@@ -21,6 +21,8 @@ const STEP: f64 = 0.5;
 /// Pixels fitted: those within the bead radius less this (px), clear of the silhouette's
 /// anti-aliased ramp, whose outside part belongs to whatever lies behind.
 const EDGE_PX: f64 = 0.8;
+/// Beads sampled together when the template is built (their keys of one point fill a cache line).
+const BUILD_BLOCK: usize = 16;
 /// Gauss–Newton iterations at most.
 const ITERATIONS: usize = 12;
 
@@ -261,15 +263,15 @@ impl LaneSums {
 }
 
 /// Bilinear sample of an image; `None` outside it.
-fn sample(img: &Array2<f32>, x: f64, y: f64) -> Option<f32> {
-    let (h, w) = img.dim();
+fn sample(img: &[f32], (w, h): (usize, usize), x: f64, y: f64) -> Option<f32> {
     if !(x >= 0.0 && y >= 0.0 && x <= (w - 1) as f64 && y <= (h - 1) as f64) {
         return None;
     }
     let (ix, iy) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
     let (fx, fy) = ((x - ix as f64) as f32, (y - iy as f64) as f32);
-    let top = img[[iy, ix]] + fx * (img[[iy, ix + 1]] - img[[iy, ix]]);
-    let bot = img[[iy + 1, ix]] + fx * (img[[iy + 1, ix + 1]] - img[[iy + 1, ix]]);
+    let (row, next) = img[iy * w + ix..].split_at(w);
+    let top = row[0] + fx * (row[1] - row[0]);
+    let bot = next[0] + fx * (next[1] - next[0]);
     Some(top + fy * (bot - top))
 }
 
@@ -287,31 +289,67 @@ impl BeadTemplate {
         }
         let half_px = radius_px + 1.0;
         let n = (2.0 * half_px / STEP).round() as usize + 1;
-        // Row by row of the template on the threads (each value is its own median).
-        let mut values = vec![0.0f32; n * n];
-        values.par_chunks_mut(n).enumerate().for_each_init(
-            || Vec::with_capacity(count),
-            |column: &mut Vec<i32>, (j, row)| {
-                for (i, value) in row.iter_mut().enumerate() {
-                    let (qx, qy) = (i as f64 * STEP - half_px, j as f64 * STEP - half_px);
-                    if qx.hypot(qy) > radius_px + 0.5 {
-                        continue;
+        // The template's points: (grid index, offset from the centre in px).
+        let points: Vec<(usize, f64, f64)> = (0..n * n)
+            .filter_map(|k| {
+                let (qx, qy) = (
+                    (k % n) as f64 * STEP - half_px,
+                    (k / n) as f64 * STEP - half_px,
+                );
+                (qx.hypot(qy) <= radius_px + 0.5).then_some((k, qx, qy))
+            })
+            .collect();
+        // Sampled bead by bead (one bead's pixels stay in cache), BUILD_BLOCK beads at a time
+        // on the threads: per block and point the keys of the beads that sample there, first.
+        let images: Vec<_> = frames.iter().map(|f| f.as_standard_layout()).collect();
+        let beads: Vec<(&[f32], (f64, f64))> = images
+            .iter()
+            .zip(centres)
+            .flat_map(|(img, cs)| {
+                let data = img.as_slice().unwrap_or_default();
+                cs.iter().map(move |&c| (data, c))
+            })
+            .collect();
+        let (h, w) = frames[0].dim();
+        let block_len = points.len() * BUILD_BLOCK;
+        let mut keys = vec![0i32; beads.len().div_ceil(BUILD_BLOCK) * block_len];
+        let mut counts = vec![0u8; beads.len().div_ceil(BUILD_BLOCK) * points.len()];
+        keys.par_chunks_mut(block_len)
+            .zip(counts.par_chunks_mut(points.len()))
+            .zip(beads.par_chunks(BUILD_BLOCK))
+            .for_each(|((keys, counts), block)| {
+                for &(img, (cx, cy)) in block {
+                    for (p, &(_, qx, qy)) in points.iter().enumerate() {
+                        if let Some(v) = sample(img, (w, h), cx + qx, cy + qy) {
+                            keys[p * BUILD_BLOCK + usize::from(counts[p])] = total_order_key(v);
+                            counts[p] += 1;
+                        }
                     }
-                    column.clear();
-                    for (img, cs) in frames.iter().zip(centres) {
-                        column.extend(cs.iter().filter_map(|&(cx, cy)| {
-                            sample(img, cx + qx, cy + qy).map(total_order_key)
-                        }));
-                    }
-                    if column.is_empty() {
-                        continue;
-                    }
-                    // The median in `f32::total_cmp`'s order, selected on integer keys.
-                    let mid = column.len() / 2;
-                    *value = from_total_order_key(*column.select_nth_unstable(mid).1);
                 }
-            },
-        );
+            });
+        // Each point's median in `f32::total_cmp`'s order, selected on the integer keys.
+        let mut values = vec![0.0f32; n * n];
+        let medians: Vec<Option<f32>> = (0..points.len())
+            .into_par_iter()
+            .map_init(
+                || Vec::with_capacity(beads.len()),
+                |column: &mut Vec<i32>, p| {
+                    column.clear();
+                    for (keys, counts) in keys.chunks(block_len).zip(counts.chunks(points.len())) {
+                        let slot = &keys[p * BUILD_BLOCK..];
+                        column.extend_from_slice(&slot[..usize::from(counts[p])]);
+                    }
+                    let mid = column.len() / 2;
+                    (!column.is_empty())
+                        .then(|| from_total_order_key(*column.select_nth_unstable(mid).1))
+                },
+            )
+            .collect();
+        for (&(k, _, _), m) in points.iter().zip(medians) {
+            if let Some(v) = m {
+                values[k] = v;
+            }
+        }
         let mut inside: Vec<f32> = (0..n * n)
             .filter(|&k| {
                 let (i, j) = (k % n, k / n);
