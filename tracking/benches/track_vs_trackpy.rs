@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo bench -p fluidbed-tracking --bench track_vs_trackpy -- [--frames 200] [--polarity bright|dark]
-//!     [--out DIR] [--python python3] [--no-trackpy]
+//!     [--rounds 3] [--out DIR] [--python python3] [--no-trackpy]
 //! ```
 //!
 //! Writes 2496 × 216 frames (dense bed, ≈ 150 beads of ≈ 33 px, moving front, second layer,
@@ -10,7 +10,9 @@
 //! loads them back (both trackers get the same preloaded 8-bit frames; decoding is not timed),
 //! times fluidbed (detection + linking + velocities, all threads and one thread), runs
 //! `trackpy_bench.py` (tp.batch + tp.link, numba), and scores both against the truth with the
-//! same scorer. Prints frames per second, their ratio and both accuracies.
+//! same scorer. Prints frames per second, their ratio and both accuracies. Each side is timed
+//! `--rounds` times and its fastest round compared (a round's time only rises with what else
+//! the host does; the median and slowest are printed beside it).
 
 #[path = "../tests/support/mod.rs"]
 mod support;
@@ -27,6 +29,7 @@ struct Opts {
     out: Option<PathBuf>,
     python: String,
     trackpy: bool,
+    rounds: usize,
 }
 
 fn opts() -> Opts {
@@ -36,6 +39,7 @@ fn opts() -> Opts {
         out: None,
         python: "python3".into(),
         trackpy: true,
+        rounds: 3,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -51,6 +55,7 @@ fn opts() -> Opts {
                 }
             }
             "--out" => o.out = Some(PathBuf::from(val)),
+            "--rounds" => o.rounds = val.parse::<usize>().expect("--rounds N").max(1),
             "--python" => o.python = val,
             "--no-trackpy" => {
                 o.trackpy = false;
@@ -76,9 +81,10 @@ struct TpRow {
     y: f64,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// Fastest, median and slowest of the rounds' times (s).
+fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    (v[0], v[v.len() / 2], v[v.len() - 1])
 }
 
 fn main() {
@@ -116,26 +122,30 @@ fn main() {
     let cfg = TrackerConfig::new(scene.camera.clone());
     let d = scene.diameter_px();
 
-    // fluidbed: all threads, median of 3 runs; then one thread.
+    // fluidbed: all threads, then one thread, `rounds` runs each.
     let mut times = Vec::new();
     let mut result = None;
-    for _ in 0..3 {
+    for _ in 0..o.rounds {
         let t0 = Instant::now();
         let r = run_in_memory(frames.iter().enumerate(), &cfg).expect("frames");
         times.push(t0.elapsed().as_secs_f64());
         result = Some(r);
     }
-    let t_all = median(times);
+    let (t_all, t_all_median, t_all_slowest) = spread(times);
     let threads = rayon::current_num_threads();
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("pool");
-    let t_one = one.install(|| {
-        let t0 = Instant::now();
-        run_in_memory(frames.iter().enumerate(), &cfg).expect("frames");
-        t0.elapsed().as_secs_f64()
-    });
+    let (t_one, _, _) = spread(one.install(|| {
+        (0..o.rounds)
+            .map(|_| {
+                let t0 = Instant::now();
+                run_in_memory(frames.iter().enumerate(), &cfg).expect("frames");
+                t0.elapsed().as_secs_f64()
+            })
+            .collect()
+    }));
     let ours = result.expect("a run");
     let s_ours = score(
         &truth,
@@ -151,10 +161,15 @@ fn main() {
         o.frames,
         scene.beads.len()
     );
+    let fps = |t: f64| o.frames as f64 / t;
     println!(
-        "fluidbed: {fps_ours:.1} fps on {threads} threads ({:.2} ms/frame), {:.1} fps on 1 thread",
+        "fluidbed: {fps_ours:.1} fps on {threads} threads ({:.2} ms/frame; fastest of {} rounds, \
+         median {:.1}, slowest {:.1} fps), {:.1} fps on 1 thread",
         1e3 * t_all / o.frames as f64,
-        o.frames as f64 / t_one
+        o.rounds,
+        fps(t_all_median),
+        fps(t_all_slowest),
+        fps(t_one)
     );
     println!("fluidbed accuracy: {s_ours}");
 
@@ -171,6 +186,7 @@ fn main() {
         .arg(&out)
         .arg(format!("{d}"))
         .arg(polarity)
+        .arg(o.rounds.to_string())
         .output();
     let run = match run {
         Ok(r) if r.status.success() => r,
