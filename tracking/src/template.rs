@@ -262,6 +262,10 @@ impl LaneSums {
     }
 }
 
+/// A bead the template is built from: its frame's pixels (rows), the frame's (width, height)
+/// and the bead's centre (px).
+type SampledBead<'a> = (&'a [f32], (usize, usize), (f64, f64));
+
 /// Bilinear sample of an image; `None` outside it.
 fn sample(img: &[f32], (w, h): (usize, usize), x: f64, y: f64) -> Option<f32> {
     if !(x >= 0.0 && y >= 0.0 && x <= (w - 1) as f64 && y <= (h - 1) as f64) {
@@ -302,15 +306,14 @@ impl BeadTemplate {
         // Sampled bead by bead (one bead's pixels stay in cache), BUILD_BLOCK beads at a time
         // on the threads: per block and point the keys of the beads that sample there, first.
         let images: Vec<_> = frames.iter().map(|f| f.as_standard_layout()).collect();
-        let beads: Vec<(&[f32], (f64, f64))> = images
+        let beads: Vec<SampledBead> = images
             .iter()
             .zip(centres)
             .flat_map(|(img, cs)| {
-                let data = img.as_slice().unwrap_or_default();
-                cs.iter().map(move |&c| (data, c))
+                let ((h, w), data) = (img.dim(), img.as_slice().unwrap_or_default());
+                cs.iter().map(move |&c| (data, (w, h), c))
             })
             .collect();
-        let (h, w) = frames[0].dim();
         let block_len = points.len() * BUILD_BLOCK;
         let mut keys = vec![0i32; beads.len().div_ceil(BUILD_BLOCK) * block_len];
         let mut counts = vec![0u8; beads.len().div_ceil(BUILD_BLOCK) * points.len()];
@@ -318,9 +321,9 @@ impl BeadTemplate {
             .zip(counts.par_chunks_mut(points.len()))
             .zip(beads.par_chunks(BUILD_BLOCK))
             .for_each(|((keys, counts), block)| {
-                for &(img, (cx, cy)) in block {
+                for &(img, size, (cx, cy)) in block {
                     for (p, &(_, qx, qy)) in points.iter().enumerate() {
-                        if let Some(v) = sample(img, (w, h), cx + qx, cy + qy) {
+                        if let Some(v) = sample(img, size, cx + qx, cy + qy) {
                             keys[p * BUILD_BLOCK + usize::from(counts[p])] = total_order_key(v);
                             counts[p] += 1;
                         }
