@@ -134,7 +134,7 @@ impl BeadModel {
     /// The model before anything is measured on the beads: the background profile and the
     /// noise, no vote scale, the nominal radius, no template.
     fn untrained(
-        frames: &[&Array2<f32>],
+        profile: Vec<f32>,
         polarity: Polarity,
         horizontal: bool,
         noise: f32,
@@ -143,7 +143,7 @@ impl BeadModel {
         BeadModel {
             polarity,
             horizontal,
-            profile: background_profile(frames, polarity, horizontal),
+            profile,
             noise,
             vote_ref: 0.0,
             rim_radius: params.radius(),
@@ -167,7 +167,10 @@ impl BeadModel {
         let noise = noise_level(first);
         // Choosing the polarity builds both untrained models; the winner's is kept.
         let mut model = match polarity {
-            Some(p) => BeadModel::untrained(frames, p, horizontal, noise, params),
+            Some(p) => {
+                let [profile] = background_profiles(frames, [p], horizontal);
+                BeadModel::untrained(profile, p, horizontal, noise, params)
+            }
             None => choose_polarity(frames, horizontal, noise, params),
         };
         model.vote_ref = model.measure_vote_ref(frames, params);
@@ -321,16 +324,31 @@ fn noise_level(img: &Array2<f32>) -> f32 {
     (1.4826 * *m / 6f32.sqrt()).max(1.0 / 255.0)
 }
 
-/// The tube's background profile across the picture: per transverse line, a low (bright beads)
-/// or high (dark beads) percentile of all pixels along the axis in all sample frames.
-fn background_profile(frames: &[&Array2<f32>], polarity: Polarity, horizontal: bool) -> Vec<f32> {
-    let (h, w) = frames[0].dim();
-    let lines = if horizontal { h } else { w };
-    let q = match polarity {
+/// The percentile of the pixels along the axis that a polarity's background profile takes:
+/// a low one under bright beads, a high one behind dark beads.
+fn profile_quantile(polarity: Polarity) -> f64 {
+    match polarity {
         Polarity::Bright => 0.05,
         Polarity::Dark => 0.95,
-    };
-    (0..lines)
+    }
+}
+
+/// The tube's background profiles across the picture, one per polarity asked for: per
+/// transverse line, the polarity's percentile ([`profile_quantile`]) of all pixels along the
+/// axis in all sample frames. The line's pixels are gathered once for all of them.
+fn background_profiles<const N: usize>(
+    frames: &[&Array2<f32>],
+    polarities: [Polarity; N],
+    horizontal: bool,
+) -> [Vec<f32>; N] {
+    let (h, w) = frames[0].dim();
+    let lines = if horizontal { h } else { w };
+    let count = frames.len() * if horizontal { w } else { h };
+    let ranks = polarities.map(|p| ((count - 1) as f64 * profile_quantile(p)).round() as usize);
+    // Highest rank first: each selection leaves the lower ranks in the part before it.
+    let mut order: [usize; N] = std::array::from_fn(|i| i);
+    order.sort_by(|&a, &b| ranks[b].cmp(&ranks[a]));
+    let per_line: Vec<[f32; N]> = (0..lines)
         .into_par_iter()
         .map_init(Vec::new, |buf, t| {
             buf.clear();
@@ -341,11 +359,17 @@ fn background_profile(frames: &[&Array2<f32>], polarity: Polarity, horizontal: b
                     buf.extend(f.column(t).iter().copied().map(total_order_key));
                 }
             }
-            // The percentile in `f32::total_cmp`'s order, selected on integer keys.
-            let k = ((buf.len() - 1) as f64 * q).round() as usize;
-            from_total_order_key(*buf.select_nth_unstable(k).1)
+            // The percentiles in `f32::total_cmp`'s order, selected on integer keys.
+            let mut out = [0.0f32; N];
+            let mut end = buf.len();
+            for &i in &order {
+                out[i] = from_total_order_key(*buf[..end].select_nth_unstable(ranks[i]).1);
+                end = ranks[i];
+            }
+            out
         })
-        .collect()
+        .collect();
+    std::array::from_fn(|i| per_line.iter().map(|line| line[i]).collect())
 }
 
 /// Bright or dark: whichever sign of gradient voting piles up the stronger peaks; returns the
@@ -362,9 +386,11 @@ fn choose_polarity(
         vote_separation: 0.5,
         ..params.clone()
     };
-    let score = |polarity: Polarity| {
+    let [lit_profile, backlit_profile] =
+        background_profiles(frames, [Polarity::Bright, Polarity::Dark], horizontal);
+    let score = |polarity: Polarity, profile: Vec<f32>| {
         let mut ws = Workspace::default();
-        let model = BeadModel::untrained(frames, polarity, horizontal, noise, params);
+        let model = BeadModel::untrained(profile, polarity, horizontal, noise, params);
         let floor = model.vote_floor(params);
         let mut total = 0.0f64;
         for f in frames.iter().take(3) {
@@ -379,8 +405,10 @@ fn choose_polarity(
         (total, model)
     };
     // The two scores on two threads (each its own workspace).
-    let ((bright, lit), (dark, backlit)) =
-        rayon::join(|| score(Polarity::Bright), || score(Polarity::Dark));
+    let ((bright, lit), (dark, backlit)) = rayon::join(
+        || score(Polarity::Bright, lit_profile),
+        || score(Polarity::Dark, backlit_profile),
+    );
     if dark > bright {
         backlit
     } else {
