@@ -128,6 +128,39 @@ impl ContactBatch {
         k
     }
 
+    /// Drops the contacts from `len` on (their memory stays; the lanes below keep what they
+    /// hold, histories included).
+    pub fn truncate(&mut self, len: usize) {
+        self.len = self.len.min(len);
+    }
+
+    /// Writes this step's offset, radii, velocity and spins of pair `k` (staged as by
+    /// [`ContactBatch::push`] at an earlier step), keeping its m* and the history the kernel
+    /// left in its lane.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn restage_pair(
+        &mut self,
+        k: usize,
+        offset: Vector3<f64>,
+        rsum_m: f64,
+        r_i_m: f64,
+        r_j_m: f64,
+        dv: Vector3<f64>,
+        w_i: Vector3<f64>,
+        w_j: Vector3<f64>,
+    ) {
+        let b = &mut self.blocks[k / LANES];
+        let l = k % LANES;
+        put(&mut b.n, l, offset);
+        b.overlap_m[l] = rsum_m;
+        b.arm_i_m[l] = r_i_m;
+        b.arm_j_m[l] = r_j_m;
+        put(&mut b.dv, l, dv);
+        put(&mut b.w_i, l, w_i);
+        put(&mut b.w_j, l, w_j);
+    }
+
     /// Fills the last block with idle lanes, so the next contact starts a block; returns
     /// the new length. Pairs and wall contacts (different materials) start blocks apart.
     pub fn pad(&mut self) -> usize {

@@ -553,6 +553,7 @@ impl DemState {
             start: &nl.start,
             partner: &nl.partner,
             wall_reach: &self.wall_reach.spheres,
+            builds: nl.builds,
         };
         // Hand each worker its own slices of pair and wall histories.
         let mut shear_rest: &mut [Vector3<f64>] = &mut nl.shear;
@@ -1221,6 +1222,17 @@ struct ForceScratch {
     /// Per contact: sphere i; j (pairs) or the wall (walls); and where its history lives,
     /// the pair index (pairs) or this worker's sphere (walls). One push per contact.
     who: Vec<[u32; 3]>,
+    /// Sphere pairs at the head of `batch` and `who` (the pairs that touched at the last step).
+    pairs: usize,
+    /// The listed pairs that were apart at the last step: sphere i and the pair index.
+    apart: Vec<[u32; 2]>,
+    /// The neighbour list build and sphere range the staged pairs belong to.
+    staged_for: Option<(u64, usize, usize)>,
+    /// Steps before the next try to restage, and the wait after the next failed one.
+    reuse_wait: u8,
+    reuse_backoff: u8,
+    /// Steps whose pairs were restaged (not staged afresh).
+    restaged: u64,
 }
 
 /// Read-only view of what the force loop needs.
@@ -1239,9 +1251,86 @@ struct ForceContext<'a> {
     partner: &'a [u32],
     /// Spheres within reach of a wall (ascending).
     wall_reach: &'a [u32],
+    /// Neighbour list builds so far: staged pairs from another build are stale.
+    builds: u64,
 }
 
 impl ForceContext<'_> {
+    /// Stages every touching listed pair of spheres lo..hi, clears the histories of the
+    /// others and notes them as apart.
+    fn stage_pairs(&self, lo: usize, hi: usize, shear: &mut [Vector3<f64>], sc: &mut ForceScratch) {
+        let pair_base = self.start[lo];
+        let batch = &mut sc.batch;
+        batch.clear();
+        sc.who.clear();
+        sc.apart.clear();
+        for i in lo..hi {
+            let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
+            let wi = self.omega[self.sph_body[i] as usize];
+            for k in self.start[i]..self.start[i + 1] {
+                let j = self.partner[k] as usize;
+                debug_assert!(j > i, "the list holds pairs i < j (ForceScratch::from)");
+                let d = self.pos[j] - pi;
+                let rj = self.radius[j];
+                let rsum = ri + rj;
+                if d.norm_squared() >= rsum * rsum {
+                    shear[k - pair_base] = Vector3::zeros();
+                    sc.apart.push([i as u32, k as u32]);
+                    continue;
+                }
+                // Staged raw; `pair_geometry` turns offset and radii into n, δ, arms, R*.
+                batch.push(&StagedContact {
+                    n: d,
+                    overlap_m: rsum,
+                    arm_i_m: ri,
+                    arm_j_m: rj,
+                    r_eff_m: 0.0,
+                    m_eff_kg: self.pair_m_eff[k],
+                    dv: self.vel[j] - vi,
+                    w_i: wi,
+                    w_j: self.omega[self.sph_body[j] as usize],
+                    shear: shear[k - pair_base],
+                });
+                sc.who.push([i as u32, j as u32, (k - pair_base) as u32]);
+            }
+        }
+        sc.pairs = batch.len();
+    }
+
+    /// Restages the pairs staged at the last step, with the same arithmetic as
+    /// [`ForceContext::stage_pairs`]; false when a pair then apart touches now or one then
+    /// touching is apart (nothing usable staged: `stage_pairs` must run).
+    fn restage_pairs(&self, sc: &mut ForceScratch) -> bool {
+        let touch = |i: usize, j: usize| {
+            let d = self.pos[j] - self.pos[i];
+            let rsum = self.radius[i] + self.radius[j];
+            (d, rsum, d.norm_squared() < rsum * rsum)
+        };
+        for &[i, k] in &sc.apart {
+            if touch(i as usize, self.partner[k as usize] as usize).2 {
+                return false;
+            }
+        }
+        for (c, &[i, j, _]) in sc.who[..sc.pairs].iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let (d, rsum, touching) = touch(i, j);
+            if !touching {
+                return false;
+            }
+            sc.batch.restage_pair(
+                c,
+                d,
+                rsum,
+                self.radius[i],
+                self.radius[j],
+                self.vel[j] - self.vel[i],
+                self.omega[self.sph_body[i] as usize],
+                self.omega[self.sph_body[j] as usize],
+            );
+        }
+        true
+    }
+
     /// Pair and wall forces of spheres lo..hi into `sc.acc` (force, torque about the centre).
     /// Three stages: stage the contacts, run Hertz–Mindlin on all of them in one SIMD
     /// pass, then add the results to the spheres and write the histories back.
@@ -1261,40 +1350,34 @@ impl ForceContext<'_> {
         sc.acc[lo..].fill((Vector3::zeros(), Vector3::zeros()));
         sc.from = lo;
         sc.wall_force = [Vector3::zeros(); WALLS];
-        let pair_base = self.start[lo];
-        let batch = &mut sc.batch;
-        batch.clear();
-        sc.who.clear();
-        for i in lo..hi {
-            let (pi, ri, vi) = (self.pos[i], self.radius[i], self.vel[i]);
-            let wi = self.omega[self.sph_body[i] as usize];
-            for k in self.start[i]..self.start[i + 1] {
-                let j = self.partner[k] as usize;
-                debug_assert!(j > i, "the list holds pairs i < j (ForceScratch::from)");
-                let d = self.pos[j] - pi;
-                let rj = self.radius[j];
-                let rsum = ri + rj;
-                if d.norm_squared() >= rsum * rsum {
-                    shear[k - pair_base] = Vector3::zeros();
-                    continue;
-                }
-                // Staged raw; `pair_geometry` turns offset and radii into n, δ, arms, R*.
-                batch.push(&StagedContact {
-                    n: d,
-                    overlap_m: rsum,
-                    arm_i_m: ri,
-                    arm_j_m: rj,
-                    r_eff_m: 0.0,
-                    m_eff_kg: self.pair_m_eff[k],
-                    dv: self.vel[j] - vi,
-                    w_i: wi,
-                    w_j: self.omega[self.sph_body[j] as usize],
-                    shear: shear[k - pair_base],
-                });
-                sc.who.push([i as u32, j as u32, (k - pair_base) as u32]);
-            }
+        // In a bed at rest the touching pairs stay the same for tens of steps: those of the
+        // last step are restaged in their lanes (m* and history stay there) while no pair
+        // has come into or out of contact.
+        // A moving bed changes its contacts every few steps: after a failed try the next
+        // ones wait 1, 3, 7 … up to 15 steps, so a try costs little there.
+        let key = (self.builds, lo, hi);
+        let reused = if sc.staged_for == Some(key) && sc.reuse_wait == 0 {
+            let ok = self.restage_pairs(sc);
+            sc.reuse_backoff = if ok {
+                0
+            } else {
+                (2 * sc.reuse_backoff + 1).min(15)
+            };
+            sc.restaged += u64::from(ok);
+            sc.reuse_wait = sc.reuse_backoff;
+            ok
+        } else {
+            sc.reuse_wait = sc.reuse_wait.saturating_sub(1);
+            false
+        };
+        if !reused {
+            self.stage_pairs(lo, hi, shear, sc);
         }
-        let pairs = batch.len();
+        sc.staged_for = Some(key);
+        let pairs = sc.pairs;
+        let batch = &mut sc.batch;
+        batch.truncate(pairs);
+        sc.who.truncate(pairs);
         let walls_from = batch.pad();
         batch.pair_geometry(0..walls_from);
         let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
@@ -1422,9 +1505,9 @@ mod tests {
     }
 
     /// Duos and lone spheres poured onto the floor, stepped through the fast paths (SIMD
-    /// lanes, AVX-512 transposes where the CPU has them) and through the general paths for
-    /// the whole step (kick-drift and final kick): the same bits, with contact forces and
-    /// torques acting.
+    /// lanes, AVX-512 transposes where the CPU has them, the last step's contacts restaged)
+    /// and through the general paths for the whole step (kick-drift and final kick, contacts
+    /// staged afresh): the same bits, with contact forces and torques acting.
     #[test]
     fn fast_paths_step_a_pile_to_the_general_paths_bits() {
         use crate::bench::dem::SettleBench;
@@ -1442,10 +1525,16 @@ mod tests {
             }
             fast.refresh();
             let mut general = fast.clone();
+            // The general state stages its contacts afresh every step; the fast one restages
+            // the last step's while they hold (a settled pile, most of these steps).
+            let mut restaged = 0;
             let all_general = vec![BodyKind::General; fast.templates.len()];
             let dt = fast.params.dt_s;
             let kinds = fast.body_kinds();
             for _ in 0..60_000 {
+                for s in &mut general.scratch {
+                    s.staged_for = None;
+                }
                 for (d, k) in [(&mut fast, &kinds), (&mut general, &all_general)] {
                     d.kick_drift_as(dt, k);
                     if d.neighbors.needs_rebuild(&d.spheres.pos) {
@@ -1454,7 +1543,10 @@ mod tests {
                     d.compute_forces();
                     d.finish_step_as(0.5 * dt, k);
                 }
+                restaged = fast.scratch.iter().map(|s| s.restaged).sum::<u64>();
             }
+            assert!(restaged > 20_000, "{shape:?}: {restaged} steps restaged");
+            assert!(general.scratch.iter().all(|s| s.restaged == 0));
             let bits = |v: &[Vector3<f64>]| -> Vec<[u64; 3]> {
                 v.iter()
                     .map(|x| [x.x, x.y, x.z].map(f64::to_bits))
