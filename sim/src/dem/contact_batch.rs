@@ -196,11 +196,27 @@ impl ContactBatch {
         range: std::ops::Range<usize>,
         dt_s: f64,
     ) {
+        self.hertz_mindlin_from::<false>(mat, range, dt_s);
+    }
+
+    /// [`ContactBatch::pair_geometry`] and [`ContactBatch::hertz_mindlin`] in one pass over
+    /// the blocks (the geometry stays in registers: n, overlap, arms and R* are not written
+    /// back), with the same arithmetic, so the same forces, torques and histories.
+    pub fn pair_forces(&mut self, mat: &ContactMaterial, range: std::ops::Range<usize>, dt_s: f64) {
+        self.hertz_mindlin_from::<true>(mat, range, dt_s);
+    }
+
+    fn hertz_mindlin_from<const RAW: bool>(
+        &mut self,
+        mat: &ContactMaterial,
+        range: std::ops::Range<usize>,
+        dt_s: f64,
+    ) {
         let blocks = self.blocks_of(range);
         if mat.rolling_friction > 0.0 {
-            dispatch(blocks, &HertzMindlin::<true> { mat, dt_s });
+            dispatch(blocks, &HertzMindlin::<true, RAW> { mat, dt_s });
         } else {
-            dispatch(blocks, &HertzMindlin::<false> { mat, dt_s });
+            dispatch(blocks, &HertzMindlin::<false, RAW> { mat, dt_s });
         }
     }
 
@@ -211,28 +227,46 @@ impl ContactBatch {
 }
 
 impl Block {
+    /// Lane l's unit normal, overlap, lever arms and R* from its staged offset and radii.
+    #[inline(always)]
+    fn geometry_of(&self, l: usize) -> ([f64; 3], f64, f64, f64, f64) {
+        let (dx, dy, dz) = (self.n[0][l], self.n[1][l], self.n[2][l]);
+        let dist = (dx * dx + dy * dy + dz * dz).sqrt();
+        let inv = 1.0 / dist;
+        let (ri, rj, rsum) = (self.arm_i_m[l], self.arm_j_m[l], self.overlap_m[l]);
+        let overlap = rsum - dist;
+        (
+            [dx * inv, dy * inv, dz * inv],
+            overlap,
+            ri - 0.5 * overlap,
+            rj - 0.5 * overlap,
+            ri * rj * (1.0 / rsum),
+        )
+    }
+
     #[inline(always)]
     fn pair_geometry(&mut self) {
         for l in 0..LANES {
-            let (dx, dy, dz) = (self.n[0][l], self.n[1][l], self.n[2][l]);
-            let dist = (dx * dx + dy * dy + dz * dz).sqrt();
-            let inv = 1.0 / dist;
-            let (ri, rj, rsum) = (self.arm_i_m[l], self.arm_j_m[l], self.overlap_m[l]);
-            let overlap = rsum - dist;
-            self.n[0][l] = dx * inv;
-            self.n[1][l] = dy * inv;
-            self.n[2][l] = dz * inv;
+            let (n, overlap, arm_i, arm_j, r_eff) = self.geometry_of(l);
+            self.n[0][l] = n[0];
+            self.n[1][l] = n[1];
+            self.n[2][l] = n[2];
             self.overlap_m[l] = overlap;
-            self.arm_i_m[l] = ri - 0.5 * overlap;
-            self.arm_j_m[l] = rj - 0.5 * overlap;
-            self.r_eff_m[l] = ri * rj * (1.0 / rsum);
+            self.arm_i_m[l] = arm_i;
+            self.arm_j_m[l] = arm_j;
+            self.r_eff_m[l] = r_eff;
         }
     }
 
     /// LIGGGHTS `hertz tangential history` with the Coulomb limit, as
     /// [`super::contact::hertz_mindlin`], written with selects instead of branches.
     #[inline(always)]
-    fn hertz_mindlin<const ROLLING: bool>(&mut self, mat: &ContactMaterial, dt: f64) {
+    /// With `RAW` the lanes hold offsets and radii, turned into the geometry on the way.
+    fn hertz_mindlin<const ROLLING: bool, const RAW: bool>(
+        &mut self,
+        mat: &ContactMaterial,
+        dt: f64,
+    ) {
         let two_y = 2.0 * mat.y_eff_pa;
         let eight_g = 8.0 * mat.g_eff_pa;
         let (mu, rf, damping, gt_n) = (
@@ -242,9 +276,17 @@ impl Block {
             mat.gamma_t_over_n,
         );
         for l in 0..LANES {
-            let (n0, n1, n2) = (self.n[0][l], self.n[1][l], self.n[2][l]);
-            let overlap = self.overlap_m[l];
-            let r_eff = self.r_eff_m[l];
+            let ([n0, n1, n2], overlap, ci, cj, r_eff) = if RAW {
+                self.geometry_of(l)
+            } else {
+                (
+                    [self.n[0][l], self.n[1][l], self.n[2][l]],
+                    self.overlap_m[l],
+                    self.arm_i_m[l],
+                    self.arm_j_m[l],
+                    self.r_eff_m[l],
+                )
+            };
             let sqrt_rd = (r_eff * overlap).sqrt();
             let s_n = two_y * sqrt_rd;
             let s_t = eight_g * sqrt_rd;
@@ -252,7 +294,6 @@ impl Block {
             let gamma_n = damping * (s_n * self.m_eff_kg[l]).sqrt();
             let gamma_t = gamma_n * gt_n;
             // Velocity of j's contact point minus i's: Δv − (a_i ω_i + a_j ω_j) × n.
-            let (ci, cj) = (self.arm_i_m[l], self.arm_j_m[l]);
             let (wi, wj) = (&self.w_i, &self.w_j);
             let ax = ci * wi[0][l] + cj * wj[0][l];
             let ay = ci * wi[1][l] + cj * wj[1][l];
@@ -334,16 +375,17 @@ impl Pass for Geometry {
     }
 }
 
-/// Hertz–Mindlin with one material, with or without rolling resistance.
-struct HertzMindlin<'a, const ROLLING: bool> {
+/// Hertz–Mindlin with one material, with or without rolling resistance, from the geometry
+/// or (`RAW`) from offsets and radii.
+struct HertzMindlin<'a, const ROLLING: bool, const RAW: bool> {
     mat: &'a ContactMaterial,
     dt_s: f64,
 }
 
-impl<const ROLLING: bool> Pass for HertzMindlin<'_, ROLLING> {
+impl<const ROLLING: bool, const RAW: bool> Pass for HertzMindlin<'_, ROLLING, RAW> {
     #[inline(always)]
     fn block(&self, b: &mut Block) {
-        b.hertz_mindlin::<ROLLING>(self.mat, self.dt_s)
+        b.hertz_mindlin::<ROLLING, RAW>(self.mat, self.dt_s)
     }
 }
 
@@ -439,6 +481,50 @@ mod tests {
                     assert!((g - w).norm() <= tol, "contact {k}: {g:?} vs {w:?}");
                 }
             }
+        }
+    }
+
+    /// The fused pass gives the two passes' forces, torques and histories to the bit.
+    #[test]
+    fn pair_forces_are_geometry_then_hertz_mindlin() {
+        use rand::{RngExt, SeedableRng};
+        for rolling in [0.0, 0.05] {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            let mat = ContactMaterial::new(71e9, 0.34, 0.5, 0.5, rolling);
+            let mut two = ContactBatch::default();
+            for _ in 0..37 {
+                let r = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
+                    Vector3::new(
+                        rng.random_range(-s..s),
+                        rng.random_range(-s..s),
+                        rng.random_range(-s..s),
+                    )
+                };
+                let (ri, rj) = (rng.random_range(2e-3..3e-3), rng.random_range(2e-3..3e-3));
+                let d = r(&mut rng, 1.0).normalize() * (ri + rj - rng.random_range(0.0..2e-5));
+                two.push(&StagedContact {
+                    n: d,
+                    overlap_m: ri + rj,
+                    arm_i_m: ri,
+                    arm_j_m: rj,
+                    r_eff_m: 0.0,
+                    m_eff_kg: rng.random_range(1e-4..2e-4),
+                    dv: r(&mut rng, 0.5),
+                    w_i: r(&mut rng, 200.0),
+                    w_j: r(&mut rng, 200.0),
+                    shear: r(&mut rng, 3e-6),
+                });
+            }
+            let padded = two.pad();
+            let mut fused = two.clone();
+            two.pair_geometry(0..padded);
+            two.hertz_mindlin(&mat, 0..padded, 1e-6);
+            fused.pair_forces(&mat, 0..padded, 1e-6);
+            let bits = |v: [Vector3<f64>; 4]| v.map(|x| [x.x, x.y, x.z].map(f64::to_bits));
+            for k in 0..padded {
+                assert_eq!(bits(two.result(k)), bits(fused.result(k)), "contact {k}");
+            }
+            assert!((0..37).all(|k| two.result(k)[0].norm() > 0.0));
         }
     }
 

@@ -1278,7 +1278,7 @@ impl ForceContext<'_> {
                     sc.apart.push([i as u32, k as u32]);
                     continue;
                 }
-                // Staged raw; `pair_geometry` turns offset and radii into n, δ, arms, R*.
+                // Staged raw; `pair_forces` turns offset and radii into n, δ, arms, R*.
                 batch.push(&StagedContact {
                     n: d,
                     overlap_m: rsum,
@@ -1379,7 +1379,6 @@ impl ForceContext<'_> {
         batch.truncate(pairs);
         sc.who.truncate(pairs);
         let walls_from = batch.pad();
-        batch.pair_geometry(0..walls_from);
         let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
         // Only spheres within reach can touch a wall; the others' histories are zero.
         let reach = self.wall_reach;
@@ -1418,7 +1417,7 @@ impl ForceContext<'_> {
         }
         let walls = batch.len() - walls_from;
         let all = batch.pad();
-        batch.hertz_mindlin(&self.params.pp, 0..walls_from, dt);
+        batch.pair_forces(&self.params.pp, 0..walls_from, dt);
         batch.hertz_mindlin(&self.params.pw, walls_from..all, dt);
         let acc = &mut sc.acc;
         // A sphere's pairs are consecutive: sum them here, add to `acc` once.
