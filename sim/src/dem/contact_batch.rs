@@ -196,17 +196,29 @@ impl ContactBatch {
         range: std::ops::Range<usize>,
         dt_s: f64,
     ) {
-        self.hertz_mindlin_from::<false>(mat, range, dt_s);
+        self.hertz_mindlin_from::<GIVEN>(mat, range, dt_s);
     }
 
     /// [`ContactBatch::pair_geometry`] and [`ContactBatch::hertz_mindlin`] in one pass over
     /// the blocks (the geometry stays in registers: n, overlap, arms and R* are not written
     /// back), with the same arithmetic, so the same forces, torques and histories.
     pub fn pair_forces(&mut self, mat: &ContactMaterial, range: std::ops::Range<usize>, dt_s: f64) {
-        self.hertz_mindlin_from::<true>(mat, range, dt_s);
+        self.hertz_mindlin_from::<PAIR>(mat, range, dt_s);
     }
 
-    fn hertz_mindlin_from<const RAW: bool>(
+    /// Hertz–Mindlin on cylinder contacts staged with n = (x, y, 0) of the sphere's centre,
+    /// overlap = R − r, arm_i = r (see [`super::walls::PipeWalls::cylinder_reach`]): the
+    /// normal, overlap and arm of [`super::walls::PipeWalls::contacts`] on the way.
+    pub fn cylinder_forces(
+        &mut self,
+        mat: &ContactMaterial,
+        range: std::ops::Range<usize>,
+        dt_s: f64,
+    ) {
+        self.hertz_mindlin_from::<CYLINDER>(mat, range, dt_s);
+    }
+
+    fn hertz_mindlin_from<const GEOM: u8>(
         &mut self,
         mat: &ContactMaterial,
         range: std::ops::Range<usize>,
@@ -214,9 +226,9 @@ impl ContactBatch {
     ) {
         let blocks = self.blocks_of(range);
         if mat.rolling_friction > 0.0 {
-            dispatch(blocks, &HertzMindlin::<true, RAW> { mat, dt_s });
+            dispatch(blocks, &HertzMindlin::<true, GEOM> { mat, dt_s });
         } else {
-            dispatch(blocks, &HertzMindlin::<false, RAW> { mat, dt_s });
+            dispatch(blocks, &HertzMindlin::<false, GEOM> { mat, dt_s });
         }
     }
 
@@ -258,11 +270,29 @@ impl Block {
         }
     }
 
+    /// Lane l of a cylinder contact: normal, overlap, arms and R* from the centre's (x, y),
+    /// R − r and r, with the operations of [`super::walls::PipeWalls::contacts`].
+    #[inline(always)]
+    fn cylinder_geometry_of(&self, l: usize) -> ([f64; 3], f64, f64, f64, f64) {
+        let (x, y) = (self.n[0][l], self.n[1][l]);
+        let (reach, ri) = (self.overlap_m[l], self.arm_i_m[l]);
+        let rho = (x * x + y * y).sqrt();
+        let overlap = rho - reach;
+        (
+            [x / rho, y / rho, 0.0],
+            overlap,
+            ri - overlap,
+            self.arm_j_m[l],
+            self.r_eff_m[l],
+        )
+    }
+
     /// LIGGGHTS `hertz tangential history` with the Coulomb limit, as
     /// [`super::contact::hertz_mindlin`], written with selects instead of branches.
+    /// `GEOM`: what the lanes hold — the geometry ([`GIVEN`]), offsets and radii ([`PAIR`])
+    /// or a cylinder contact's centre and reach ([`CYLINDER`]), turned into it on the way.
     #[inline(always)]
-    /// With `RAW` the lanes hold offsets and radii, turned into the geometry on the way.
-    fn hertz_mindlin<const ROLLING: bool, const RAW: bool>(
+    fn hertz_mindlin<const ROLLING: bool, const GEOM: u8>(
         &mut self,
         mat: &ContactMaterial,
         dt: f64,
@@ -276,8 +306,10 @@ impl Block {
             mat.gamma_t_over_n,
         );
         for l in 0..LANES {
-            let ([n0, n1, n2], overlap, ci, cj, r_eff) = if RAW {
+            let ([n0, n1, n2], overlap, ci, cj, r_eff) = if GEOM == PAIR {
                 self.geometry_of(l)
+            } else if GEOM == CYLINDER {
+                self.cylinder_geometry_of(l)
             } else {
                 (
                     [self.n[0][l], self.n[1][l], self.n[2][l]],
@@ -375,17 +407,24 @@ impl Pass for Geometry {
     }
 }
 
-/// Hertz–Mindlin with one material, with or without rolling resistance, from the geometry
-/// or (`RAW`) from offsets and radii.
-struct HertzMindlin<'a, const ROLLING: bool, const RAW: bool> {
+/// What a block's lanes hold when Hertz–Mindlin runs: the geometry itself, …
+const GIVEN: u8 = 0;
+/// … a pair's offset x_j − x_i and radii (see [`ContactBatch::pair_geometry`]), …
+const PAIR: u8 = 1;
+/// … or a cylinder contact's centre (x, y), R − r and r.
+const CYLINDER: u8 = 2;
+
+/// Hertz–Mindlin with one material, with or without rolling resistance, on lanes holding
+/// `GEOM`.
+struct HertzMindlin<'a, const ROLLING: bool, const GEOM: u8> {
     mat: &'a ContactMaterial,
     dt_s: f64,
 }
 
-impl<const ROLLING: bool, const RAW: bool> Pass for HertzMindlin<'_, ROLLING, RAW> {
+impl<const ROLLING: bool, const GEOM: u8> Pass for HertzMindlin<'_, ROLLING, GEOM> {
     #[inline(always)]
     fn block(&self, b: &mut Block) {
-        b.hertz_mindlin::<ROLLING, RAW>(self.mat, self.dt_s)
+        b.hertz_mindlin::<ROLLING, GEOM>(self.mat, self.dt_s)
     }
 }
 
@@ -525,6 +564,57 @@ mod tests {
                 assert_eq!(bits(two.result(k)), bits(fused.result(k)), "contact {k}");
             }
             assert!((0..37).all(|k| two.result(k)[0].norm() > 0.0));
+        }
+    }
+
+    /// Cylinder contacts staged raw give the forces of contacts staged with the geometry of
+    /// `PipeWalls::contacts`, to the bit.
+    #[test]
+    fn cylinder_forces_are_the_wall_contacts_forces() {
+        use crate::dem::walls::{PipeWalls, Wall, WALLS};
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let walls = PipeWalls {
+            radius_m: 0.0127,
+            top_m: 0.5,
+            top: false,
+        };
+        let mat = ContactMaterial::new(71e9, 0.34, 0.5, 0.9, 0.0);
+        let (mut given, mut raw) = (ContactBatch::default(), ContactBatch::default());
+        let mut hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
+        while given.len() < 21 {
+            let r = 2.4e-3;
+            let angle = rng.random_range(0.0..std::f64::consts::TAU);
+            let rho = walls.radius_m - r + rng.random_range(0.0..1e-5);
+            let p = Vector3::new(rho * angle.cos(), rho * angle.sin(), 0.1);
+            let reach = walls.cylinder_reach(&p, r).expect("touches the cylinder");
+            assert_eq!(walls.contacts(&p, r, &mut hits), 1);
+            let (_, n, overlap) = hits[0];
+            let v = Vector3::new(rng.random_range(-0.1..0.1), 0.05, -0.2);
+            let w = Vector3::new(20.0, rng.random_range(-50.0..50.0), 3.0);
+            let staged = |n, overlap_m, arm_i_m| StagedContact {
+                n,
+                overlap_m,
+                arm_i_m,
+                arm_j_m: 0.0,
+                r_eff_m: r,
+                m_eff_kg: 1.5e-4,
+                dv: -v,
+                w_i: w,
+                w_j: Vector3::zeros(),
+                shear: Vector3::new(1e-7, -2e-7, 3e-8),
+            };
+            given.push(&staged(n, overlap, r - overlap));
+            raw.push(&staged(Vector3::new(p.x, p.y, 0.0), reach, r));
+        }
+        let padded = given.pad();
+        raw.pad();
+        given.hertz_mindlin(&mat, 0..padded, 1e-6);
+        raw.cylinder_forces(&mat, 0..padded, 1e-6);
+        let bits = |v: [Vector3<f64>; 4]| v.map(|x| [x.x, x.y, x.z].map(f64::to_bits));
+        for k in 0..21 {
+            assert_eq!(bits(given.result(k)), bits(raw.result(k)), "contact {k}");
+            assert!(given.result(k)[0].norm() > 0.0);
         }
     }
 

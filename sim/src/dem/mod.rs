@@ -1379,46 +1379,72 @@ impl ForceContext<'_> {
         batch.truncate(pairs);
         sc.who.truncate(pairs);
         let walls_from = batch.pad();
-        let mut wall_hits = [(Wall::Cylinder, Vector3::zeros(), 0.0); WALLS];
-        // Only spheres within reach can touch a wall; the others' histories are zero.
+        // Only spheres within reach can touch a wall; the others' histories are zero. The
+        // cylinder's contacts first, staged raw (their square roots and divisions then run
+        // on the lanes), then the planes'; R* = r and m* = the body's mass, the wall still.
         let reach = self.wall_reach;
         let (r0, r1) = (
             reach.partition_point(|&i| (i as usize) < lo),
             reach.partition_point(|&i| (i as usize) < hi),
         );
+        let walls = &self.params.walls;
+        let wall_contact = |i: usize, n, overlap_m, arm_i_m, shear| StagedContact {
+            n,
+            overlap_m,
+            arm_i_m,
+            arm_j_m: 0.0,
+            r_eff_m: self.radius[i],
+            m_eff_kg: self.sphere_mass[i],
+            dv: -self.vel[i],
+            w_i: self.omega[self.sph_body[i] as usize],
+            w_j: Vector3::zeros(),
+            shear,
+        };
+        for &i in &reach[r0..r1] {
+            let i = i as usize;
+            let (pi, ri) = (self.pos[i], self.radius[i]);
+            let hist = &mut wall_shear[i - lo][Wall::Cylinder as usize];
+            match walls.cylinder_reach(&pi, ri) {
+                Some(reach) => {
+                    let centre = Vector3::new(pi.x, pi.y, 0.0);
+                    batch.push(&wall_contact(i, centre, reach, ri, *hist));
+                    sc.who
+                        .push([i as u32, Wall::Cylinder as u32, (i - lo) as u32]);
+                }
+                None => *hist = Vector3::zeros(),
+            }
+        }
+        let cylinder = walls_from..batch.len();
+        let planes_from = batch.pad();
+        let mut plane_hits = [(Wall::Bottom, Vector3::zeros(), 0.0); WALLS - 1];
         for &i in &reach[r0..r1] {
             let i = i as usize;
             let (pi, ri) = (self.pos[i], self.radius[i]);
             let hist = &mut wall_shear[i - lo];
-            let hits = self.params.walls.contacts(&pi, ri, &mut wall_hits);
+            let hits = walls.plane_contacts(&pi, ri, &mut plane_hits);
             let mut touched = [false; WALLS];
-            for &(wall, n, overlap) in &wall_hits[..hits] {
+            for &(wall, n, overlap) in &plane_hits[..hits] {
                 touched[wall as usize] = true;
-                // R* = r and m* = the body's mass; the wall does not move.
-                batch.push(&StagedContact {
+                batch.push(&wall_contact(
+                    i,
                     n,
-                    overlap_m: overlap,
-                    arm_i_m: ri - overlap,
-                    arm_j_m: 0.0,
-                    r_eff_m: ri,
-                    m_eff_kg: self.sphere_mass[i],
-                    dv: -self.vel[i],
-                    w_i: self.omega[self.sph_body[i] as usize],
-                    w_j: Vector3::zeros(),
-                    shear: hist[wall as usize],
-                });
+                    overlap,
+                    ri - overlap,
+                    hist[wall as usize],
+                ));
                 sc.who.push([i as u32, wall as u32, (i - lo) as u32]);
             }
-            for (w, t) in touched.iter().enumerate() {
-                if !t {
-                    hist[w] = Vector3::zeros();
+            for w in [Wall::Bottom, Wall::Top] {
+                if !touched[w as usize] {
+                    hist[w as usize] = Vector3::zeros();
                 }
             }
         }
-        let walls = batch.len() - walls_from;
+        let planes = planes_from..batch.len();
         let all = batch.pad();
         batch.pair_forces(&self.params.pp, 0..walls_from, dt);
-        batch.hertz_mindlin(&self.params.pw, walls_from..all, dt);
+        batch.cylinder_forces(&self.params.pw, walls_from..planes_from, dt);
+        batch.hertz_mindlin(&self.params.pw, planes_from..all, dt);
         let acc = &mut sc.acc;
         // A sphere's pairs are consecutive: sum them here, add to `acc` once.
         let (mut cur, mut f_i, mut tq_sum) = (usize::MAX, Vector3::zeros(), Vector3::zeros());
@@ -1442,9 +1468,12 @@ impl ForceContext<'_> {
             a.0 += f_i;
             a.1 += tq_sum;
         }
-        for c in pairs..pairs + walls {
+        // The cylinder's contacts, then the planes': for each sphere and each wall, the order
+        // of `PipeWalls::contacts`.
+        let lanes = cylinder.chain(planes);
+        for (c, k) in (pairs..sc.who.len()).zip(lanes) {
             let [i, wall, slot] = sc.who[c].map(|v| v as usize);
-            let [f, tq_i, _, sh] = batch.result(walls_from + c - pairs);
+            let [f, tq_i, _, sh] = batch.result(k);
             wall_shear[slot][wall] = sh;
             sc.wall_force[wall] += f;
             acc[i].0 += f;

@@ -47,10 +47,8 @@ impl PipeWalls {
         out: &mut [(Wall, Vector3<f64>, f64); WALLS],
     ) -> usize {
         let mut k = 0;
-        let rho2 = p.x * p.x + p.y * p.y;
-        let reach = self.radius_m - r;
-        if rho2 > reach * reach {
-            let rho = rho2.sqrt();
+        if let Some(reach) = self.cylinder_reach(p, r) {
+            let rho = (p.x * p.x + p.y * p.y).sqrt();
             out[k] = (
                 Wall::Cylinder,
                 Vector3::new(p.x / rho, p.y / rho, 0.0),
@@ -58,6 +56,27 @@ impl PipeWalls {
             );
             k += 1;
         }
+        k + self.plane_contacts(p, r, &mut out[k..])
+    }
+
+    /// R − r when the sphere (centre `p`, radius `r`) touches the cylinder: its distance
+    /// from the axis ρ then gives the normal (x/ρ, y/ρ, 0) and the overlap ρ − (R − r).
+    #[inline]
+    pub fn cylinder_reach(&self, p: &Vector3<f64>, r: f64) -> Option<f64> {
+        let rho2 = p.x * p.x + p.y * p.y;
+        let reach = self.radius_m - r;
+        (rho2 > reach * reach).then_some(reach)
+    }
+
+    /// Contacts of a sphere with the distributor and the top plane, as [`Self::contacts`].
+    #[inline]
+    pub fn plane_contacts(
+        &self,
+        p: &Vector3<f64>,
+        r: f64,
+        out: &mut [(Wall, Vector3<f64>, f64)],
+    ) -> usize {
+        let mut k = 0;
         if p.z < r {
             out[k] = (Wall::Bottom, Vector3::new(0.0, 0.0, -1.0), r - p.z);
             k += 1;
