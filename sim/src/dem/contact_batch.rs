@@ -134,18 +134,14 @@ impl ContactBatch {
         self.len = self.len.min(len);
     }
 
-    /// Writes this step's offset, radii, velocity and spins of pair `k` (staged as by
-    /// [`ContactBatch::push`] at an earlier step), keeping its m* and the history the kernel
-    /// left in its lane.
+    /// Writes this step's offset, velocity and spins of pair `k` (staged as by
+    /// [`ContactBatch::push`] at an earlier step), keeping its radii, m* and the history the
+    /// kernel left in its lane ([`ContactBatch::pair_forces`] reads the radii and leaves them).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub fn restage_pair(
         &mut self,
         k: usize,
         offset: Vector3<f64>,
-        rsum_m: f64,
-        r_i_m: f64,
-        r_j_m: f64,
         dv: Vector3<f64>,
         w_i: Vector3<f64>,
         w_j: Vector3<f64>,
@@ -153,9 +149,6 @@ impl ContactBatch {
         let b = &mut self.blocks[k / LANES];
         let l = k % LANES;
         put(&mut b.n, l, offset);
-        b.overlap_m[l] = rsum_m;
-        b.arm_i_m[l] = r_i_m;
-        b.arm_j_m[l] = r_j_m;
         put(&mut b.dv, l, dv);
         put(&mut b.w_i, l, w_i);
         put(&mut b.w_j, l, w_j);

@@ -1297,32 +1297,30 @@ impl ForceContext<'_> {
         sc.pairs = batch.len();
     }
 
-    /// Restages the pairs staged at the last step, with the same arithmetic as
+    /// Restages the pairs staged at the last step (their radii, m* and history are still in
+    /// their lanes), with the same arithmetic as
     /// [`ForceContext::stage_pairs`]; false when a pair then apart touches now or one then
     /// touching is apart (nothing usable staged: `stage_pairs` must run).
     fn restage_pairs(&self, sc: &mut ForceScratch) -> bool {
         let touch = |i: usize, j: usize| {
             let d = self.pos[j] - self.pos[i];
             let rsum = self.radius[i] + self.radius[j];
-            (d, rsum, d.norm_squared() < rsum * rsum)
+            (d, d.norm_squared() < rsum * rsum)
         };
         for &[i, k] in &sc.apart {
-            if touch(i as usize, self.partner[k as usize] as usize).2 {
+            if touch(i as usize, self.partner[k as usize] as usize).1 {
                 return false;
             }
         }
         for (c, &[i, j, _]) in sc.who[..sc.pairs].iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
-            let (d, rsum, touching) = touch(i, j);
+            let (d, touching) = touch(i, j);
             if !touching {
                 return false;
             }
             sc.batch.restage_pair(
                 c,
                 d,
-                rsum,
-                self.radius[i],
-                self.radius[j],
                 self.vel[j] - self.vel[i],
                 self.omega[self.sph_body[i] as usize],
                 self.omega[self.sph_body[j] as usize],
