@@ -24,6 +24,7 @@ use contact_batch::{ContactBatch, StagedContact, LANES};
 use kick_lanes::{kick_drift_block, KickBlock, KickConstants};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use step_timing::{Lap, Phase, StepTimes};
 use walls::{PipeWalls, Wall, WALLS};
@@ -276,9 +277,9 @@ impl DemState {
         let dt = self.params.dt_s;
         let mut lap = Lap::start(self.step_times.is_some());
         let kinds = self.body_kinds();
-        self.kick_drift_as(dt, &kinds);
+        let moved_far = self.kick_drift_as(dt, &kinds);
         lap.done(&mut self.step_times, Phase::KickDrift);
-        if self.neighbors.needs_rebuild(&self.spheres.pos) {
+        if moved_far || !self.neighbors.lists(self.spheres.pos.len()) {
             self.rebuild_neighbors();
         }
         lap.done(&mut self.step_times, Phase::Neighbors);
@@ -371,7 +372,10 @@ impl DemState {
     }
 
     /// [`Self::kick_drift`] with each template's path given (tests force the general one).
-    fn kick_drift_as(&mut self, dt: f64, kinds: &[BodyKind]) {
+    /// Each worker then checks its spheres against the neighbour list's reference
+    /// positions while they are in its cache: true when one moved more than skin/2
+    /// ([`NeighborList::needs_rebuild`]'s test, on the threads).
+    fn kick_drift_as(&mut self, dt: f64, kinds: &[BodyKind]) -> bool {
         let threads = self.params.threads.max(1);
         let (body_bounds, sphere_bounds) =
             body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
@@ -428,11 +432,16 @@ impl DemState {
                 svel,
             });
         }
-        let templates = &self.templates;
+        let (templates, nl) = (&self.templates, &self.neighbors);
         let inv_added = 1.0 / self.params.added_mass_factor;
+        let moved_far = AtomicBool::new(false);
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.kick_drift(templates, kinds, dt, inv_added)
+            c.kick_drift(templates, kinds, dt, inv_added);
+            if nl.moved_far(c.s_first, c.spos) {
+                moved_far.store(true, Ordering::Relaxed);
+            }
         });
+        moved_far.into_inner()
     }
 
     /// Sums the force-loop buffers per sphere (fixed order: deterministic for a given thread

@@ -45,14 +45,20 @@ impl NeighborList {
 
     /// True when some sphere moved more than skin/2 since the last build (or none yet).
     pub fn needs_rebuild(&self, pos: &[Vector3<f64>]) -> bool {
-        if self.ref_pos.len() != pos.len() {
-            return true;
-        }
+        self.ref_pos.len() != pos.len() || self.moved_far(0, pos)
+    }
+
+    /// Whether one of spheres `first..first + pos.len()` (now at `pos`) moved more than
+    /// skin/2 since the last build; false when that build did not list them.
+    pub fn moved_far(&self, first: usize, pos: &[Vector3<f64>]) -> bool {
+        let Some(ref_pos) = self.ref_pos.get(first..first + pos.len()) else {
+            return false;
+        };
         let lim2 = 0.25 * self.skin_m * self.skin_m;
         // The largest displacement, on eight independent running maxima without an early exit
         // (a branch per sphere kept `any` scalar; between rebuilds every sphere is read anyway).
         let mut worst = [0.0f64; 8];
-        let (ps, rs) = (pos.chunks_exact(8), self.ref_pos.chunks_exact(8));
+        let (ps, rs) = (pos.chunks_exact(8), ref_pos.chunks_exact(8));
         let tail = ps
             .remainder()
             .iter()
@@ -178,6 +184,11 @@ impl NeighborList {
         self.partner.is_empty()
     }
 
+    /// Whether the last build listed `n` spheres (else the list must be built again).
+    pub fn lists(&self, n: usize) -> bool {
+        self.ref_pos.len() == n
+    }
+
     /// Forces a rebuild at the next check (after particles were moved by hand).
     pub fn invalidate(&mut self) {
         self.ref_pos.clear();
@@ -219,6 +230,40 @@ mod tests {
             }
         }
         assert_eq!(pairs, brute);
+    }
+
+    /// Checked range by range (as the kick-drift's workers do), a sphere moved past half the
+    /// skin is found in its range and only there, at any place in the eight-wide chunks.
+    #[test]
+    fn a_sphere_moved_past_half_the_skin_is_found_in_its_range() {
+        let n = 37;
+        let pos: Vec<Vector3<f64>> = (0..n)
+            .map(|k| Vector3::new(0.0, 0.0, 0.005 * k as f64))
+            .collect();
+        let (radius, body) = (vec![0.0024; n], (0..n as u32).collect::<Vec<_>>());
+        let dom = Domain {
+            half_width_m: 0.0127,
+            length_m: 0.2,
+        };
+        let mut nl = NeighborList::new(0.0006);
+        assert!(nl.needs_rebuild(&pos) && !nl.lists(n));
+        nl.build(&pos, &radius, &body, dom);
+        assert!(nl.lists(n) && !nl.needs_rebuild(&pos));
+        for moved in 0..n {
+            for (step, far) in [(0.29e-3, false), (0.31e-3, true)] {
+                let mut p = pos.clone();
+                p[moved].x += step;
+                assert_eq!(nl.needs_rebuild(&p), far);
+                for (a, b) in [(0, 16), (16, 37), (0, 37), (9, 10)] {
+                    let inside = (a..b).contains(&moved);
+                    assert_eq!(
+                        nl.moved_far(a, &p[a..b]),
+                        far && inside,
+                        "{moved} in {a}..{b}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
