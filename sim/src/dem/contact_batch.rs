@@ -18,12 +18,14 @@ type Lanes = [f64; LANES];
 /// block (not one array per field) lets the compiler prove the lanes' loads and stores apart.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Block {
-    /// Unit normal from i toward j or the wall. Holds x_j − x_i (m) until `pair_geometry`.
+    /// Unit normal from i toward j or the wall. A pair is staged with x_j − x_i (m), which
+    /// `pair_geometry` turns into the normal and `pair_forces` reads and leaves; a cylinder
+    /// contact with the centre's (x, y, 0) (`cylinder_forces`).
     pub n: [Lanes; 3],
-    /// Overlap δ_n (m). Holds r_i + r_j until `pair_geometry`.
+    /// Overlap δ_n (m). Staged r_i + r_j for a pair, R − r for a cylinder contact.
     pub overlap_m: Lanes,
-    /// Lever arms from the centres of i and j to the contact point (m); r_i, r_j until
-    /// `pair_geometry`.
+    /// Lever arms from the centres of i and j to the contact point (m); staged r_i, r_j
+    /// for a pair, r and 0 for a cylinder contact.
     pub arm_i_m: Lanes,
     pub arm_j_m: Lanes,
     /// Effective radius R* (m) and mass m* (kg).

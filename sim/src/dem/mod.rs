@@ -1358,10 +1358,9 @@ impl ForceContext<'_> {
         sc.from = lo;
         sc.wall_force = [Vector3::zeros(); WALLS];
         // In a bed at rest the touching pairs stay the same for tens of steps: those of the
-        // last step are restaged in their lanes (m* and history stay there) while no pair
-        // has come into or out of contact.
-        // A moving bed changes its contacts every few steps: after a failed try the next
-        // ones wait 1, 3, 7 … up to 15 steps, so a try costs little there.
+        // last step are restaged in their lanes (radii, m* and history stay there) while no
+        // pair has come into or out of contact. A moving bed changes its contacts every few
+        // steps: after a failed try the next ones wait 1, 3, 7 … up to 15 steps.
         let key = (self.builds, lo, hi);
         let reused = if sc.staged_for == Some(key) && sc.reuse_wait == 0 {
             let ok = self.restage_pairs(sc);
@@ -1562,7 +1561,6 @@ mod tests {
             let mut general = fast.clone();
             // The general state stages its contacts afresh every step; the fast one restages
             // the last step's while they hold (a settled pile, most of these steps).
-            let mut restaged = 0;
             let all_general = vec![BodyKind::General; fast.templates.len()];
             let dt = fast.params.dt_s;
             let kinds = fast.body_kinds();
@@ -1578,8 +1576,8 @@ mod tests {
                     d.compute_forces();
                     d.finish_step_as(0.5 * dt, k);
                 }
-                restaged = fast.scratch.iter().map(|s| s.restaged).sum::<u64>();
             }
+            let restaged = fast.scratch.iter().map(|s| s.restaged).sum::<u64>();
             assert!(restaged > 20_000, "{shape:?}: {restaged} steps restaged");
             assert!(general.scratch.iter().all(|s| s.restaged == 0));
             let bits = |v: &[Vector3<f64>]| -> Vec<[u64; 3]> {
