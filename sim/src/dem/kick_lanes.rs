@@ -80,8 +80,10 @@ fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
     ]
 }
 
+/// [`kick_drift_block`] for a caller already compiled for the SIMD it wants (inlined there,
+/// the block can stay in registers).
 #[inline(always)]
-fn block(b: &mut KickBlock, c: &KickConstants) -> bool {
+pub fn block(b: &mut KickBlock, c: &KickConstants) -> bool {
     let [ix, _, iz] = c.inv_inertia;
     let mut ok = true;
     for l in 0..LANES {

@@ -789,7 +789,8 @@ impl BodyChunk<'_> {
             quat: load_quat(self.quat, i),
             ..KickBlock::default()
         };
-        if !kick_drift_block(&mut blk, c) {
+        // Inlined here (this function is compiled for AVX-512), the block stays in registers.
+        if !kick_lanes::block(&mut blk, c) {
             return false;
         }
         store3(self.vel, i, &blk.vel);
