@@ -39,9 +39,7 @@ fn main() {
     let phases = std::env::var_os("DEM_PHASES").is_some();
     dem.time_phases(phases);
     let t = Instant::now();
-    for _ in 0..steps {
-        dem.step();
-    }
+    dem.run_steps(steps);
     let us = t.elapsed().as_secs_f64() * 1e6 / steps as f64;
     let mut hash: u64 = 0;
     for (p, v) in dem.spheres.pos.iter().zip(&dem.spheres.vel) {

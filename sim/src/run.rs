@@ -309,9 +309,12 @@ impl Simulation {
             let exchange = (self.fluid.is_some() && self.dem.steps.is_multiple_of(every))
                 .then(|| self.inlet_velocity(self.dem.time_s));
             let (Some(fluid), Some(u_in)) = (self.fluid.as_mut(), exchange) else {
-                if let Some(fluid) = self.fluid.as_ref() {
-                    fluid.apply_forces(&mut self.dem);
-                }
+                let Some(fluid) = self.fluid.as_ref() else {
+                    // Dry: nothing to set between the steps.
+                    self.dem.run_steps(left);
+                    break;
+                };
+                fluid.apply_forces(&mut self.dem);
                 self.dem.step();
                 left -= 1;
                 continue;

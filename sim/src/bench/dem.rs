@@ -135,16 +135,12 @@ impl SettleBench {
     pub fn run(&self) -> BenchResult {
         let mut dem = self.initial_state();
         let t0 = Instant::now();
-        for _ in 0..self.settle_steps {
-            dem.step();
-        }
+        dem.run_steps(self.settle_steps);
         let settle_wall_s = t0.elapsed().as_secs_f64();
         let segment_us_per_step: Vec<f64> = (0..self.segments.max(1))
             .map(|_| {
                 let t1 = Instant::now();
-                for _ in 0..self.timed_steps {
-                    dem.step();
-                }
+                dem.run_steps(self.timed_steps);
                 t1.elapsed().as_secs_f64() * 1e6 / self.timed_steps.max(1) as f64
             })
             .collect();

@@ -10,6 +10,7 @@ pub mod clump;
 pub mod contact;
 pub mod contact_batch;
 pub mod insert;
+mod integrate;
 pub mod kick_lanes;
 pub mod neighbor;
 pub mod rotation;
@@ -20,9 +21,9 @@ pub mod walls;
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
 use contact::ContactMaterial;
-use contact_batch::{ContactBatch, StagedContact, LANES};
-use kick_lanes::{kick_drift_block, KickBlock, KickConstants};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use contact_batch::{ContactBatch, StagedContact};
+use integrate::{BodyKind, BodyRange};
+use nalgebra::{UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -279,22 +280,71 @@ impl DemState {
         let kinds = self.body_kinds();
         let moved_far = self.kick_drift_as(dt, &kinds);
         lap.done(&mut self.step_times, Phase::KickDrift);
-        if moved_far || !self.neighbors.lists(self.spheres.pos.len()) {
-            self.rebuild_neighbors();
-        }
+        self.keep_neighbors(moved_far);
         lap.done(&mut self.step_times, Phase::Neighbors);
         self.compute_forces();
         lap.done(&mut self.step_times, Phase::Forces);
-        let walls = self.wall_forces_n();
-        for (sum, f) in self.wall_force_sum.iter_mut().zip(walls) {
-            *sum += f;
-        }
-        self.wall_force_steps += 1;
+        self.add_wall_forces();
         self.finish_step_as(0.5 * dt, &kinds);
         lap.done(&mut self.step_times, Phase::FinalKick);
         if let Some(t) = self.step_times.as_mut() {
             t.steps += 1;
         }
+        self.count_step();
+    }
+
+    /// `n` steps, the same bits as `n` calls of [`Self::step`]: each step's final kick and the
+    /// next one's kick-drift run in one pass over the bodies (one hand-over to the workers
+    /// instead of two, the bodies read once). Nothing can be changed between these steps, so
+    /// a caller that sets forces every step (the fluid's) calls [`Self::step`]. With the phase
+    /// clock on ([`Self::time_phases`]), step by step.
+    pub fn run_steps(&mut self, n: u64) {
+        if n == 0 {
+            return;
+        }
+        if self.step_times.is_some() {
+            for _ in 0..n {
+                self.step();
+            }
+            return;
+        }
+        let dt = self.params.dt_s;
+        let kinds = self.body_kinds();
+        let moved_far = self.kick_drift_as(dt, &kinds);
+        self.keep_neighbors(moved_far);
+        for k in 1..=n {
+            self.compute_forces();
+            self.add_wall_forces();
+            if k == n {
+                self.finish_step_as(0.5 * dt, &kinds);
+                self.count_step();
+            } else {
+                let moved_far = self.finish_kick_drift_as(dt, &kinds);
+                self.count_step();
+                self.keep_neighbors(moved_far);
+            }
+        }
+    }
+
+    /// Rebuilds the neighbour list when a sphere moved past half its skin (or there is none).
+    fn keep_neighbors(&mut self, moved_far: bool) {
+        if moved_far || !self.neighbors.lists(self.spheres.pos.len()) {
+            self.rebuild_neighbors();
+        }
+    }
+
+    /// Adds the latest force evaluation's wall forces to the running mean's sums.
+    fn add_wall_forces(&mut self) {
+        let walls = self.wall_forces_n();
+        for (sum, f) in self.wall_force_sum.iter_mut().zip(walls) {
+            *sum += f;
+        }
+        self.wall_force_steps += 1;
+    }
+
+    /// Counts a finished step and sets the time from the count.
+    fn count_step(&mut self) {
+        let dt = self.params.dt_s;
         self.steps += 1;
         // Step count × dt: no round-off drift over millions of steps. When 1/dt is an
         // integer (1e-6 s → 1e6), divide by it so output times print as 0.2, not 0.19999….
@@ -377,61 +427,7 @@ impl DemState {
     /// ([`NeighborList::needs_rebuild`]'s test, on the threads).
     fn kick_drift_as(&mut self, dt: f64, kinds: &[BodyKind]) -> bool {
         let threads = self.params.threads.max(1);
-        let (body_bounds, sphere_bounds) =
-            body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
-        let b = &mut self.bodies;
-        let s = &mut self.spheres;
-        let mut vel = split_mut(&mut b.vel, &body_bounds).into_iter();
-        let mut ang = split_mut(&mut b.ang_mom, &body_bounds).into_iter();
-        let mut pos = split_mut(&mut b.pos, &body_bounds).into_iter();
-        let mut quat = split_mut(&mut b.quat, &body_bounds).into_iter();
-        let mut omega = split_mut(&mut b.omega, &body_bounds).into_iter();
-        let mut arm = split_mut(&mut s.arm, &sphere_bounds).into_iter();
-        let mut spos = split_mut(&mut s.pos, &sphere_bounds).into_iter();
-        let mut svel = split_mut(&mut s.vel, &sphere_bounds).into_iter();
-        let mut chunks = Vec::with_capacity(threads);
-        for t in 0..threads {
-            let (b0, b1) = (body_bounds[t], body_bounds[t + 1]);
-            let (
-                Some(vel),
-                Some(ang),
-                Some(pos),
-                Some(quat),
-                Some(omega),
-                Some(arm),
-                Some(spos),
-                Some(svel),
-            ) = (
-                vel.next(),
-                ang.next(),
-                pos.next(),
-                quat.next(),
-                omega.next(),
-                arm.next(),
-                spos.next(),
-                svel.next(),
-            )
-            else {
-                break;
-            };
-            chunks.push(BodyChunk {
-                template: &b.template[b0..b1],
-                force: &b.force[b0..b1],
-                torque: &b.torque[b0..b1],
-                first: &b.first_sphere[b0..b1],
-                s_first: sphere_bounds[t],
-                s_end: sphere_bounds[t + 1],
-                offset: &s.offset[sphere_bounds[t]..sphere_bounds[t + 1]],
-                vel,
-                ang,
-                pos,
-                quat,
-                omega,
-                arm,
-                spos,
-                svel,
-            });
-        }
+        let chunks = BodyRange::split(&mut self.bodies, &mut self.spheres, threads);
         let (templates, nl) = (&self.templates, &self.neighbors);
         let inv_added = 1.0 / self.params.added_mass_factor;
         let moved_far = AtomicBool::new(false);
@@ -454,63 +450,32 @@ impl DemState {
     /// [`Self::finish_step`] with each template's path given (tests force the general one).
     fn finish_step_as(&mut self, h: f64, kinds: &[BodyKind]) {
         let threads = self.params.threads.max(1);
-        let (body_bounds, sphere_bounds) =
-            body_ranges(&self.bodies.first_sphere, self.spheres.pos.len(), threads);
-        let b = &mut self.bodies;
-        let s = &mut self.spheres;
-        let mut force = split_mut(&mut b.force, &body_bounds).into_iter();
-        let mut torque = split_mut(&mut b.torque, &body_bounds).into_iter();
-        let mut vel = split_mut(&mut b.vel, &body_bounds).into_iter();
-        let mut ang = split_mut(&mut b.ang_mom, &body_bounds).into_iter();
-        let mut omega = split_mut(&mut b.omega, &body_bounds).into_iter();
-        let mut sforce = split_mut(&mut s.force, &sphere_bounds).into_iter();
-        let mut storque = split_mut(&mut s.torque, &sphere_bounds).into_iter();
-        let mut chunks = Vec::with_capacity(threads);
-        for t in 0..threads {
-            let (b0, b1) = (body_bounds[t], body_bounds[t + 1]);
-            let (s0, s1) = (sphere_bounds[t], sphere_bounds[t + 1]);
-            let (
-                Some(force),
-                Some(torque),
-                Some(vel),
-                Some(ang),
-                Some(omega),
-                Some(sforce),
-                Some(storque),
-            ) = (
-                force.next(),
-                torque.next(),
-                vel.next(),
-                ang.next(),
-                omega.next(),
-                sforce.next(),
-                storque.next(),
-            )
-            else {
-                break;
-            };
-            chunks.push(FinishChunk {
-                template: &b.template[b0..b1],
-                quat: &b.quat[b0..b1],
-                first: &b.first_sphere[b0..b1],
-                s_first: s0,
-                s_end: s1,
-                ext: &s.ext_force[s0..s1],
-                arm: &s.arm[s0..s1],
-                sforce,
-                storque,
-                force,
-                torque,
-                vel,
-                ang,
-                omega,
-            });
-        }
+        let chunks = BodyRange::split(&mut self.bodies, &mut self.spheres, threads);
         let (templates, scratch, g) = (&self.templates, &self.scratch, self.params.gravity);
         let h_kick = h / self.params.added_mass_factor;
         run_chunks(&mut self.team, threads, chunks, |c| {
-            c.run(templates, kinds, scratch, g, h_kick)
+            c.finish(templates, kinds, scratch, g, h_kick)
         });
+    }
+
+    /// This step's final kick ([`Self::finish_step_as`] by dt/2) and the next step's
+    /// kick-drift ([`Self::kick_drift_as`]) in one hand-over to the workers and one pass over
+    /// the bodies: the same bits. True as [`Self::kick_drift_as`].
+    fn finish_kick_drift_as(&mut self, dt: f64, kinds: &[BodyKind]) -> bool {
+        let threads = self.params.threads.max(1);
+        let chunks = BodyRange::split(&mut self.bodies, &mut self.spheres, threads);
+        let (templates, scratch, g) = (&self.templates, &self.scratch, self.params.gravity);
+        let nl = &self.neighbors;
+        let added = self.params.added_mass_factor;
+        let (h_final, inv_added) = (0.5 * dt / added, 1.0 / added);
+        let moved_far = AtomicBool::new(false);
+        run_chunks(&mut self.team, threads, chunks, |c| {
+            c.finish_kick_drift(templates, kinds, scratch, g, h_final, dt, inv_added);
+            if nl.moved_far(c.s_first, c.spos) {
+                moved_far.store(true, Ordering::Relaxed);
+            }
+        });
+        moved_far.into_inner()
     }
 
     /// Contact forces on every sphere, then the totals per body (with gravity and the
@@ -646,513 +611,6 @@ impl DemState {
     }
 }
 
-/// The bodies (and their spheres) one thread integrates.
-struct BodyChunk<'a> {
-    template: &'a [u16],
-    force: &'a [Vector3<f64>],
-    torque: &'a [Vector3<f64>],
-    first: &'a [u32],
-    s_first: usize,
-    s_end: usize,
-    offset: &'a [Vector3<f64>],
-    vel: &'a mut [Vector3<f64>],
-    ang: &'a mut [Vector3<f64>],
-    pos: &'a mut [Vector3<f64>],
-    quat: &'a mut [UnitQuaternion<f64>],
-    omega: &'a mut [Vector3<f64>],
-    arm: &'a mut [Vector3<f64>],
-    spos: &'a mut [Vector3<f64>],
-    svel: &'a mut [Vector3<f64>],
-}
-
-impl BodyChunk<'_> {
-    /// `inv_added` = 1 / added-mass factor scales both half kicks. Runs of eight bodies of
-    /// one lone-sphere or axial-top template go through SIMD lanes (`kick_lanes`, the same
-    /// bits), the rest body by body.
-    fn kick_drift(
-        &mut self,
-        templates: &[ClumpTemplate],
-        kinds: &[BodyKind],
-        dt: f64,
-        inv_added: f64,
-    ) {
-        let h = 0.5 * dt * inv_added;
-        let n = self.vel.len();
-        let mut i = 0;
-        while i < n {
-            let t = self.template[i] as usize;
-            let lanes = lane_block(self.template, kinds, i);
-            if lanes && self.kick_drift_lanes(i, &templates[t], kinds[t], dt, h) {
-                i += LANES;
-                continue;
-            }
-            let end = if lanes { i + LANES } else { i + 1 };
-            for b in i..end {
-                self.kick_drift_one(b, templates, kinds, dt, h);
-            }
-            i = end;
-        }
-    }
-
-    /// Bodies i..i + LANES, all of template `tpl`; false (nothing written) when a lane turns
-    /// too far for the small-angle series.
-    fn kick_drift_lanes(
-        &mut self,
-        i: usize,
-        tpl: &ClumpTemplate,
-        kind: BodyKind,
-        dt: f64,
-        h: f64,
-    ) -> bool {
-        let c = KickConstants {
-            h_inv_mass: h * tpl.inv_mass,
-            h,
-            dt,
-            inv_inertia: [tpl.inv_inertia.x, tpl.inv_inertia.y, tpl.inv_inertia.z],
-            top: kind == BodyKind::AxialTop,
-        };
-        #[cfg(target_arch = "x86_64")]
-        if let Some(k0) = lane_spheres(
-            self.first,
-            self.s_first,
-            self.arm.len(),
-            i,
-            tpl.offsets.len(),
-        ) {
-            if aos_lanes::available() {
-                // SAFETY: the CPU has AVX-512F (checked).
-                return unsafe { self.kick_drift_lanes_avx512(i, k0, tpl.offsets.len(), &c) };
-            }
-        }
-        let mut blk = KickBlock::default();
-        for l in 0..LANES {
-            let b = i + l;
-            let q = self.quat[b];
-            for a in 0..3 {
-                blk.vel[a][l] = self.vel[b][a];
-                blk.force[a][l] = self.force[b][a];
-                blk.ang[a][l] = self.ang[b][a];
-                blk.torque[a][l] = self.torque[b][a];
-                blk.pos[a][l] = self.pos[b][a];
-            }
-            for (a, e) in [q.w, q.i, q.j, q.k].into_iter().enumerate() {
-                blk.quat[a][l] = e;
-            }
-        }
-        if !kick_drift_block(&mut blk, &c) {
-            return false;
-        }
-        let lane = |v: &[[f64; LANES]; 3], l: usize| Vector3::new(v[0][l], v[1][l], v[2][l]);
-        for l in 0..LANES {
-            let b = i + l;
-            let (v, x, w) = (lane(&blk.vel, l), lane(&blk.pos, l), lane(&blk.omega, l));
-            self.vel[b] = v;
-            self.ang[b] = lane(&blk.ang, l);
-            self.pos[b] = x;
-            self.omega[b] = w;
-            self.quat[b] = UnitQuaternion::new_unchecked(Quaternion::new(
-                blk.quat[0][l],
-                blk.quat[1][l],
-                blk.quat[2][l],
-                blk.quat[3][l],
-            ));
-            let spheres = self.spheres_of(b);
-            if kind == BodyKind::LoneSphere {
-                self.place_lone(spheres.start, x, v);
-            } else {
-                self.place_on_axis(spheres, x, v, w, lane(&blk.e3, l));
-            }
-        }
-        true
-    }
-
-    /// [`Self::kick_drift_lanes`] with the block moved in and out by AVX-512 transposes (the
-    /// same bits): bodies i..i + LANES, their spheres from chunk index `k0`, `per` each.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn kick_drift_lanes_avx512(
-        &mut self,
-        i: usize,
-        k0: usize,
-        per: usize,
-        c: &KickConstants,
-    ) -> bool {
-        use aos_lanes::{
-            lanes, load3, load3_pairs, load_quat, store3, store3_pairs, store_quat, Lanes,
-        };
-        let mut blk = KickBlock {
-            vel: load3(self.vel, i),
-            force: load3(self.force, i),
-            ang: load3(self.ang, i),
-            torque: load3(self.torque, i),
-            pos: load3(self.pos, i),
-            quat: load_quat(self.quat, i),
-            ..KickBlock::default()
-        };
-        // Inlined here (this function is compiled for AVX-512), the block stays in registers.
-        if !kick_lanes::block(&mut blk, c) {
-            return false;
-        }
-        store3(self.vel, i, &blk.vel);
-        store3(self.ang, i, &blk.ang);
-        store3(self.pos, i, &blk.pos);
-        store3(self.omega, i, &blk.omega);
-        store_quat(self.quat, i, &blk.quat);
-        if per == 1 {
-            // `place_lone`.
-            store3(self.arm, k0, &[[0.0; LANES]; 3]);
-            store3(self.spos, k0, &blk.pos);
-            store3(self.svel, k0, &blk.vel);
-            return true;
-        }
-        // `place_on_axis`: arm = z e3, x + arm, v + ω × arm, per sphere of each body.
-        let off = load3_pairs(self.offset, k0);
-        let (e3, w) = (&blk.e3, &blk.omega);
-        let mut arm = [[[0.0; LANES]; 3]; 2];
-        let (mut spos, mut svel) = (arm, arm);
-        for s in 0..2 {
-            let z = &off[s][2];
-            let a: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| e3[d][l] * z[l]));
-            let cross = [
-                lanes(|l| w[1][l] * a[2][l] - w[2][l] * a[1][l]),
-                lanes(|l| w[2][l] * a[0][l] - w[0][l] * a[2][l]),
-                lanes(|l| w[0][l] * a[1][l] - w[1][l] * a[0][l]),
-            ];
-            spos[s] = std::array::from_fn(|d| lanes(|l| blk.pos[d][l] + a[d][l]));
-            svel[s] = std::array::from_fn(|d| lanes(|l| blk.vel[d][l] + cross[d][l]));
-            arm[s] = a;
-        }
-        store3_pairs(self.arm, k0, &arm);
-        store3_pairs(self.spos, k0, &spos);
-        store3_pairs(self.svel, k0, &svel);
-        true
-    }
-
-    fn spheres_of(&self, i: usize) -> std::ops::Range<usize> {
-        chunk_spheres(self.first, i, self.s_first, self.s_end)
-    }
-
-    /// A lone sphere `k` at its body's centre `x`, moving with it.
-    fn place_lone(&mut self, k: usize, x: Vector3<f64>, v: Vector3<f64>) {
-        self.arm[k] = Vector3::zeros();
-        self.spos[k] = x;
-        self.svel[k] = v;
-    }
-
-    /// Spheres on the body z axis `e3` of a body at `x`, `v`, `w`: arm = z e3, the same bits
-    /// as R (0, 0, z).
-    fn place_on_axis(
-        &mut self,
-        spheres: std::ops::Range<usize>,
-        x: Vector3<f64>,
-        v: Vector3<f64>,
-        w: Vector3<f64>,
-        e3: Vector3<f64>,
-    ) {
-        for k in spheres {
-            let arm = e3 * self.offset[k].z;
-            self.arm[k] = arm;
-            self.spos[k] = x + arm;
-            self.svel[k] = v + w.cross(&arm);
-        }
-    }
-
-    /// Body i alone.
-    fn kick_drift_one(
-        &mut self,
-        i: usize,
-        templates: &[ClumpTemplate],
-        kinds: &[BodyKind],
-        dt: f64,
-        h: f64,
-    ) {
-        // Local copies: reading back a just-stored Vector3 stalls store forwarding.
-        let t = self.template[i] as usize;
-        let tpl = &templates[t];
-        let v = self.vel[i] + self.force[i] * (h * tpl.inv_mass);
-        let l = self.ang[i] + self.torque[i] * h;
-        let x = self.pos[i] + v * dt;
-        let mut q = self.quat[i];
-        rotation::drift(&mut q, &l, &tpl.inv_inertia, tpl.symmetry, dt);
-        self.vel[i] = v;
-        self.ang[i] = l;
-        self.pos[i] = x;
-        self.quat[i] = q;
-        let spheres = self.spheres_of(i);
-        match kinds[t] {
-            BodyKind::LoneSphere => {
-                // Its centre is the body's; no rotation matrix needed.
-                self.omega[i] = l * tpl.inv_inertia.x;
-                self.place_lone(spheres.start, x, v);
-            }
-            BodyKind::AxialTop => {
-                let e3 = rotation::body_z_axis(&q);
-                let w = rotation::omega_of_top(&e3, &l, &tpl.inv_inertia);
-                self.omega[i] = w;
-                self.place_on_axis(spheres, x, v, w, e3);
-            }
-            BodyKind::General => {
-                let rot = q.to_rotation_matrix().into_inner();
-                let w = rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry);
-                self.omega[i] = w;
-                for k in spheres {
-                    let arm = rot * self.offset[k];
-                    self.arm[k] = arm;
-                    self.spos[k] = x + arm;
-                    self.svel[k] = v + w.cross(&arm);
-                }
-            }
-        }
-    }
-}
-
-/// How a template's step can be taken: the fast paths need fewer operations and give the
-/// same bits as the general one.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum BodyKind {
-    /// One sphere at the centre of mass.
-    LoneSphere,
-    /// A symmetric top whose spheres all lie on the body z axis (duo, straight trio).
-    AxialTop,
-    /// Anything else (bent trio).
-    General,
-}
-
-impl BodyKind {
-    fn of(tpl: &ClumpTemplate) -> Self {
-        let on_axis = tpl.offsets.iter().all(|o| o.x == 0.0 && o.y == 0.0);
-        match tpl.symmetry {
-            rotation::Symmetry::Spherical
-                if tpl.offsets.len() == 1 && on_axis && tpl.offsets[0].z == 0.0 =>
-            {
-                BodyKind::LoneSphere
-            }
-            rotation::Symmetry::SymmetricTop if on_axis => BodyKind::AxialTop,
-            _ => BodyKind::General,
-        }
-    }
-}
-
-/// What one thread reduces and kicks at the end of a step.
-struct FinishChunk<'a> {
-    template: &'a [u16],
-    quat: &'a [UnitQuaternion<f64>],
-    first: &'a [u32],
-    s_first: usize,
-    s_end: usize,
-    ext: &'a [Vector3<f64>],
-    arm: &'a [Vector3<f64>],
-    sforce: &'a mut [Vector3<f64>],
-    storque: &'a mut [Vector3<f64>],
-    force: &'a mut [Vector3<f64>],
-    torque: &'a mut [Vector3<f64>],
-    vel: &'a mut [Vector3<f64>],
-    ang: &'a mut [Vector3<f64>],
-    omega: &'a mut [Vector3<f64>],
-}
-
-impl FinishChunk<'_> {
-    /// Runs of eight bodies of one lone-sphere or duo template go through SIMD lanes moved in
-    /// and out by AVX-512 transposes where the CPU has them (the same bits), the rest body by
-    /// body.
-    fn run(
-        &mut self,
-        templates: &[ClumpTemplate],
-        kinds: &[BodyKind],
-        scratch: &[ForceScratch],
-        g: Vector3<f64>,
-        h: f64,
-    ) {
-        for k in 0..self.sforce.len() {
-            let kg = self.s_first + k;
-            let mut f = Vector3::zeros();
-            let mut tq = Vector3::zeros();
-            // Worker by worker in order (the same sums): a worker's `acc` holds nothing
-            // below its first sphere, and adding its zeros changed no bit.
-            for buf in scratch.iter().filter(|b| kg >= b.from) {
-                f += buf.acc[kg].0;
-                tq += buf.acc[kg].1;
-            }
-            self.sforce[k] = f;
-            self.storque[k] = tq;
-        }
-        let n = self.force.len();
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = kinds;
-        let mut i = 0;
-        while i < n {
-            let t = self.template[i] as usize;
-            #[cfg(target_arch = "x86_64")]
-            if lane_block(self.template, kinds, i) && aos_lanes::available() {
-                let per = templates[t].offsets.len();
-                if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per)
-                {
-                    // SAFETY: the CPU has AVX-512F (checked).
-                    unsafe { self.finish_lanes_avx512(i, k0, &templates[t], g, h) };
-                    i += LANES;
-                    continue;
-                }
-            }
-            self.finish_one(i, &templates[t], g, h);
-            i += 1;
-        }
-    }
-
-    /// Body i: its force and torque from its spheres', gravity, the second half kick, ω.
-    fn finish_one(&mut self, i: usize, tpl: &ClumpTemplate, g: Vector3<f64>, h: f64) {
-        let mut f = g * tpl.mass_kg;
-        let mut tq = Vector3::zeros();
-        for k in chunk_spheres(self.first, i, self.s_first, self.s_end) {
-            let fk = self.sforce[k] + self.ext[k];
-            f += fk;
-            tq += self.arm[k].cross(&fk) + self.storque[k];
-        }
-        self.force[i] = f;
-        self.torque[i] = tq;
-        let l = self.ang[i] + tq * h;
-        self.vel[i] += f * (h * tpl.inv_mass);
-        self.ang[i] = l;
-        self.omega[i] = match tpl.symmetry {
-            rotation::Symmetry::Spherical => l * tpl.inv_inertia.x,
-            rotation::Symmetry::SymmetricTop => {
-                rotation::omega_of_top(&rotation::body_z_axis(&self.quat[i]), &l, &tpl.inv_inertia)
-            }
-            rotation::Symmetry::Asymmetric => {
-                let rot = self.quat[i].to_rotation_matrix().into_inner();
-                rotation::omega_from(&rot, &l, &tpl.inv_inertia, tpl.symmetry)
-            }
-        };
-    }
-
-    /// [`Self::finish_one`] for bodies i..i + LANES of template `tpl` (a lone sphere or a
-    /// symmetric top of two spheres on its axis), their spheres from chunk index `k0`: the same
-    /// operations in the same order, lane by lane.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn finish_lanes_avx512(
-        &mut self,
-        i: usize,
-        k0: usize,
-        tpl: &ClumpTemplate,
-        g: Vector3<f64>,
-        h: f64,
-    ) {
-        use aos_lanes::{lanes, load3, load3_pairs, load_quat, store3, Lanes};
-        let per = tpl.offsets.len();
-        let spheres = |v: &[Vector3<f64>]| -> [[Lanes; 3]; 2] {
-            if per == 1 {
-                [load3(v, k0), [[0.0; LANES]; 3]]
-            } else {
-                load3_pairs(v, k0)
-            }
-        };
-        let (sf, ext, arm, stq) = (
-            spheres(self.sforce),
-            spheres(self.ext),
-            spheres(self.arm),
-            spheres(self.storque),
-        );
-        let (vel, ang) = (load3(self.vel, i), load3(self.ang, i));
-        let top = tpl.symmetry == rotation::Symmetry::SymmetricTop;
-        let (hm, inv) = (h * tpl.inv_mass, tpl.inv_inertia);
-        // Every line below is one operation over the eight lanes.
-        let mut f: [Lanes; 3] = std::array::from_fn(|d| [g[d] * tpl.mass_kg; LANES]);
-        let mut tq = [[0.0; LANES]; 3];
-        for s in 0..per {
-            let fk: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| sf[s][d][l] + ext[s][d][l]));
-            let a = &arm[s];
-            let cross = [
-                lanes(|l| a[1][l] * fk[2][l] - a[2][l] * fk[1][l]),
-                lanes(|l| a[2][l] * fk[0][l] - a[0][l] * fk[2][l]),
-                lanes(|l| a[0][l] * fk[1][l] - a[1][l] * fk[0][l]),
-            ];
-            for d in 0..3 {
-                f[d] = lanes(|l| f[d][l] + fk[d][l]);
-                tq[d] = lanes(|l| tq[d][l] + (cross[d][l] + stq[s][d][l]));
-            }
-        }
-        let am: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| ang[d][l] + tq[d][l] * h));
-        let v: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| vel[d][l] + f[d][l] * hm));
-        let w: [Lanes; 3] = if top {
-            // `rotation::body_z_axis`, then `rotation::omega_of_top`.
-            let [qw, qi, qj, qk] = load_quat(self.quat, i);
-            let e3 = [
-                lanes(|l| qw[l] * qj[l] * 2.0 + qi[l] * qk[l] * 2.0),
-                lanes(|l| qj[l] * qk[l] * 2.0 - qw[l] * qi[l] * 2.0),
-                lanes(|l| qw[l] * qw[l] - qi[l] * qi[l] - qj[l] * qj[l] + qk[l] * qk[l]),
-            ];
-            let k = lanes(|l| {
-                (am[0][l] * e3[0][l] + am[1][l] * e3[1][l] + am[2][l] * e3[2][l]) * (inv.z - inv.x)
-            });
-            std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x + e3[d][l] * k[l]))
-        } else {
-            std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x))
-        };
-        let out = [f, tq, v, am, w];
-        store3(self.force, i, &out[0]);
-        store3(self.torque, i, &out[1]);
-        store3(self.vel, i, &out[2]);
-        store3(self.ang, i, &out[3]);
-        store3(self.omega, i, &out[4]);
-    }
-}
-
-/// Whether bodies i..i + LANES all exist and share one template with a fast path (a lone
-/// sphere or an axial top), so they can go through the lanes together.
-fn lane_block(template: &[u16], kinds: &[BodyKind], i: usize) -> bool {
-    let Some(block) = template.get(i..i + LANES) else {
-        return false;
-    };
-    let t = block[0];
-    kinds[t as usize] != BodyKind::General && block.iter().all(|&u| u == t)
-}
-
-/// The chunk index of body i's first sphere when bodies i..i + LANES hold `per` (1 or 2)
-/// spheres each, one after another — the layout the transposes of [`aos_lanes`] read. `first`:
-/// the chunk's bodies' first spheres (global), `s_first`: the chunk's first sphere,
-/// `spheres`: the chunk's sphere count.
-fn lane_spheres(
-    first: &[u32],
-    s_first: usize,
-    spheres: usize,
-    i: usize,
-    per: usize,
-) -> Option<usize> {
-    let k0 = (*first.get(i)? as usize).checked_sub(s_first)?;
-    let laid_out =
-        (1..LANES).all(|l| first.get(i + l).map(|&f| f as usize) == Some(s_first + k0 + per * l));
-    (matches!(per, 1 | 2) && laid_out && k0 + per * LANES <= spheres).then_some(k0)
-}
-
-/// A chunk's indices of its body i's spheres, from the chunk's `first` sphere of each body
-/// (global indices) and the chunk's sphere range `s_first..s_end`.
-fn chunk_spheres(first: &[u32], i: usize, s_first: usize, s_end: usize) -> std::ops::Range<usize> {
-    let k0 = first[i] as usize - s_first;
-    let k1 = first.get(i + 1).map_or(s_end, |&e| e as usize) - s_first;
-    k0..k1
-}
-
-/// Contiguous body ranges, one per thread, and the sphere ranges they own. Inner bounds fall
-/// on multiples of [`LANES`] bodies: every chunk's lane blocks are whole (no bodies left to
-/// the one-by-one path at a bound), and the two workers beside a bound share fewer cache lines.
-fn body_ranges(first_sphere: &[u32], n_spheres: usize, threads: usize) -> (Vec<usize>, Vec<usize>) {
-    let nb = first_sphere.len();
-    let bodies: Vec<usize> = (0..=threads)
-        .map(|t| {
-            if t == threads {
-                nb
-            } else {
-                nb * t / threads / LANES * LANES
-            }
-        })
-        .collect();
-    let spheres = bodies
-        .iter()
-        .map(|&b| first_sphere.get(b).map_or(n_spheres, |&f| f as usize))
-        .collect();
-    (bodies, spheres)
-}
-
 /// Runs `f` on every chunk: in order on this thread when `threads == 1`, else chunk w on
 /// worker w of the (lazily started) spin team.
 fn run_chunks<C: Send>(
@@ -1174,17 +632,6 @@ fn run_chunks<C: Send>(
             f(&mut c.lock().unwrap_or_else(|e| e.into_inner()));
         }
     });
-}
-
-/// Splits `v` at `bounds` (`bounds[0] = 0`, last = len) into disjoint mutable ranges.
-fn split_mut<'a, T>(mut v: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
-    for w in bounds.windows(2) {
-        let (head, rest) = std::mem::take(&mut v).split_at_mut(w[1] - w[0]);
-        out.push(head);
-        v = rest;
-    }
-    out
 }
 
 /// The spheres the force loop checks against the walls: those that could touch one before
@@ -1537,6 +984,60 @@ mod tests {
         assert_eq!(times.steps, 20_000);
         assert!(times.phase.iter().all(|d| !d.is_zero()), "{times:?}");
         assert!(dem.step_times.is_none());
+    }
+
+    /// `run_steps(n)` (each final kick fused with the next kick-drift) ends in the bits of n
+    /// calls of `step`, on 1 and 2 threads, for a pile that takes every path: lone spheres and
+    /// duos (lanes), straight and bent trios (general), neighbour rebuilds between steps.
+    #[test]
+    fn run_steps_gives_single_steps_bits() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for threads in [1, 2] {
+            let mut dem = DemState::new(DemParams::default());
+            let t: Vec<u16> = [Shape::Sphere, Shape::Duo, Shape::Trio, Shape::TrioBent]
+                .iter()
+                .map(|&s| dem.add_template(ClumpTemplate::new(s, 4.8e-3, 2760.0, 0.0)))
+                .collect();
+            for b in 0..40 {
+                let mut r = |s: f64| rng.random_range(-s..s);
+                let pos = Vector3::new(r(0.006), r(0.006), 0.006 + 0.012 * b as f64);
+                let q = UnitQuaternion::from_euler_angles(r(3.0), r(1.5), r(3.0));
+                // Falling at 0–2 m/s: the column closes up and piles on the floor.
+                let v = Vector3::new(r(0.2), r(0.2), r(1.0) - 1.0);
+                dem.add_body(t[(b * 7 / 3) % 4], pos, q, v, Vector3::zeros());
+            }
+            dem.refresh();
+            dem.set_threads(threads);
+            let mut single = dem.clone();
+            single.set_threads(threads);
+            // Uneven batches, so a batch can end anywhere between rebuilds.
+            let mut touching = 0u64;
+            for n in [1, 7, 250, 3, 20_000, 1, 19_739] {
+                dem.run_steps(n);
+                for _ in 0..n {
+                    single.step();
+                    touching += single.spheres.force.iter().any(|x| x.norm() > 0.0) as u64;
+                }
+            }
+            let bits = |v: &[Vector3<f64>]| -> Vec<[u64; 3]> {
+                v.iter()
+                    .map(|x| [x.x, x.y, x.z].map(f64::to_bits))
+                    .collect()
+            };
+            assert!(
+                touching > 1_000,
+                "{threads} threads: {touching} steps with contacts"
+            );
+            let (a, b) = (&dem.bodies, &single.bodies);
+            assert_eq!(bits(&a.pos), bits(&b.pos), "{threads} threads");
+            assert_eq!(bits(&a.vel), bits(&b.vel), "{threads} threads");
+            assert_eq!(bits(&a.ang_mom), bits(&b.ang_mom), "{threads} threads");
+            assert_eq!(bits(&a.omega), bits(&b.omega), "{threads} threads");
+            assert_eq!(bits(&a.force), bits(&b.force), "{threads} threads");
+            assert_eq!(bits(&dem.spheres.vel), bits(&single.spheres.vel));
+            assert_eq!(dem.steps, single.steps);
+            assert_eq!(dem.time_s.to_bits(), single.time_s.to_bits());
+        }
     }
 
     /// Duos and lone spheres poured onto the floor, stepped through the fast paths (SIMD
