@@ -681,7 +681,7 @@ struct ForceScratch {
     who: Vec<[u32; 3]>,
     /// Sphere pairs at the head of `batch` and `who` (the pairs that touched at the last step).
     pairs: usize,
-    /// The listed pairs that were apart at the last step: sphere i and the pair index.
+    /// The listed pairs that were apart at the last step: spheres i and j.
     apart: Vec<[u32; 2]>,
     /// The neighbour list build and sphere range the staged pairs belong to.
     staged_for: Option<(u64, usize, usize)>,
@@ -732,7 +732,7 @@ impl ForceContext<'_> {
                 let rsum = ri + rj;
                 if d.norm_squared() >= rsum * rsum {
                     shear[k - pair_base] = Vector3::zeros();
-                    sc.apart.push([i as u32, k as u32]);
+                    sc.apart.push([i as u32, j as u32]);
                     continue;
                 }
                 // Staged raw; `pair_forces` turns offset and radii into n, δ, arms, R*.
@@ -759,27 +759,38 @@ impl ForceContext<'_> {
     /// [`ForceContext::stage_pairs`]; false when a pair then apart touches now or one then
     /// touching is apart (nothing usable staged: `stage_pairs` must run).
     fn restage_pairs(&self, sc: &mut ForceScratch) -> bool {
-        let touch = |i: usize, j: usize| {
-            let d = self.pos[j] - self.pos[i];
-            let rsum = self.radius[i] + self.radius[j];
-            (d, d.norm_squared() < rsum * rsum)
-        };
-        for &[i, k] in &sc.apart {
-            if touch(i as usize, self.partner[k as usize] as usize).1 {
+        // Both lists run in ascending i: sphere i's values are loaded once for its pairs.
+        let mut cur = usize::MAX;
+        let (mut pi, mut ri) = (Vector3::zeros(), 0.0);
+        for &[i, j] in &sc.apart {
+            let (i, j) = (i as usize, j as usize);
+            if i != cur {
+                (cur, pi, ri) = (i, self.pos[i], self.radius[i]);
+            }
+            let d = self.pos[j] - pi;
+            let rsum = ri + self.radius[j];
+            if d.norm_squared() < rsum * rsum {
                 return false;
             }
         }
+        cur = usize::MAX;
+        let (mut vi, mut wi) = (Vector3::zeros(), Vector3::zeros());
         for (c, &[i, j, _]) in sc.who[..sc.pairs].iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
-            let (d, touching) = touch(i, j);
-            if !touching {
+            if i != cur {
+                (cur, pi, ri) = (i, self.pos[i], self.radius[i]);
+                (vi, wi) = (self.vel[i], self.omega[self.sph_body[i] as usize]);
+            }
+            let d = self.pos[j] - pi;
+            let rsum = ri + self.radius[j];
+            if d.norm_squared() >= rsum * rsum {
                 return false;
             }
             sc.batch.restage_pair(
                 c,
                 d,
-                self.vel[j] - self.vel[i],
-                self.omega[self.sph_body[i] as usize],
+                self.vel[j] - vi,
+                wi,
                 self.omega[self.sph_body[j] as usize],
             );
         }
