@@ -80,6 +80,39 @@ const IDLE: StagedContact = StagedContact {
     shear: Vector3::new(0.0, 0.0, 0.0),
 };
 
+/// Writes this step's offset, velocity and spins of pair `k` in `blocks`
+/// ([`ContactBatch::blocks_mut`]; staged as by [`ContactBatch::push`] at an earlier step),
+/// keeping its radii, m* and the history the kernel left in its lane
+/// ([`ContactBatch::pair_forces`] reads the radii and leaves them).
+#[inline(always)]
+pub fn restage_pair(
+    blocks: &mut [Block],
+    k: usize,
+    offset: Vector3<f64>,
+    dv: Vector3<f64>,
+    w_i: Vector3<f64>,
+    w_j: Vector3<f64>,
+) {
+    let b = &mut blocks[k / LANES];
+    let l = k % LANES;
+    put(&mut b.n, l, offset);
+    put(&mut b.dv, l, dv);
+    put(&mut b.w_i, l, w_i);
+    put(&mut b.w_j, l, w_j);
+}
+
+/// [`ContactBatch::result`] of contact `k` in `blocks` ([`ContactBatch::blocks`]).
+#[inline(always)]
+pub fn result_in(blocks: &[Block], k: usize) -> [Vector3<f64>; 4] {
+    let (b, l) = (&blocks[k / LANES], k % LANES);
+    [
+        get(&b.force, l),
+        get(&b.torque_i, l),
+        get(&b.torque_j, l),
+        get(&b.shear, l),
+    ]
+}
+
 #[inline(always)]
 fn put(v: &mut [Lanes; 3], l: usize, x: Vector3<f64>) {
     v[0][l] = x.x;
@@ -136,24 +169,9 @@ impl ContactBatch {
         self.len = self.len.min(len);
     }
 
-    /// Writes this step's offset, velocity and spins of pair `k` (staged as by
-    /// [`ContactBatch::push`] at an earlier step), keeping its radii, m* and the history the
-    /// kernel left in its lane ([`ContactBatch::pair_forces`] reads the radii and leaves them).
-    #[inline(always)]
-    pub fn restage_pair(
-        &mut self,
-        k: usize,
-        offset: Vector3<f64>,
-        dv: Vector3<f64>,
-        w_i: Vector3<f64>,
-        w_j: Vector3<f64>,
-    ) {
-        let b = &mut self.blocks[k / LANES];
-        let l = k % LANES;
-        put(&mut b.n, l, offset);
-        put(&mut b.dv, l, dv);
-        put(&mut b.w_i, l, w_i);
-        put(&mut b.w_j, l, w_j);
+    /// The blocks, writable, for [`restage_pair`] in a loop.
+    pub fn blocks_mut(&mut self) -> &mut [Block] {
+        &mut self.blocks
     }
 
     /// Fills the last block with idle lanes, so the next contact starts a block; returns
@@ -168,13 +186,13 @@ impl ContactBatch {
     /// Force on i, torque on i, torque on j and the updated history of contact `k`.
     #[inline(always)]
     pub fn result(&self, k: usize) -> [Vector3<f64>; 4] {
-        let (b, l) = (&self.blocks[k / LANES], k % LANES);
-        [
-            get(&b.force, l),
-            get(&b.torque_i, l),
-            get(&b.torque_j, l),
-            get(&b.shear, l),
-        ]
+        result_in(&self.blocks, k)
+    }
+
+    /// The blocks, for [`result_in`] in a loop (a slice: its pointer and length stay in
+    /// registers across the loop's stores, which a `Vec` behind a reference does not).
+    pub fn blocks(&self) -> &[Block] {
+        &self.blocks
     }
 
     /// Turns the pairs of the blocks covering `range` (staged with n = x_j − x_i, overlap =

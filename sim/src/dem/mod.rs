@@ -21,7 +21,7 @@ pub mod walls;
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
 use contact::ContactMaterial;
-use contact_batch::{ContactBatch, StagedContact};
+use contact_batch::{restage_pair, result_in, ContactBatch, StagedContact};
 use integrate::{BodyKind, BodyRange};
 use nalgebra::{UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
@@ -775,6 +775,7 @@ impl ForceContext<'_> {
         }
         cur = usize::MAX;
         let (mut vi, mut wi) = (Vector3::zeros(), Vector3::zeros());
+        let blocks = sc.batch.blocks_mut();
         for (c, &[i, j, _]) in sc.who[..sc.pairs].iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             if i != cur {
@@ -786,7 +787,8 @@ impl ForceContext<'_> {
             if d.norm_squared() >= rsum * rsum {
                 return false;
             }
-            sc.batch.restage_pair(
+            restage_pair(
+                blocks,
                 c,
                 d,
                 self.vel[j] - vi,
@@ -910,11 +912,14 @@ impl ForceContext<'_> {
         batch.pair_forces(&self.params.pp, 0..walls_from, dt);
         batch.cylinder_forces(&self.params.pw, walls_from..planes_from, dt);
         batch.hertz_mindlin(&self.params.pw, planes_from..all, dt);
-        let acc = &mut sc.acc;
+        // Slices, not the `Vec`s: their pointers and lengths stay in registers.
+        let acc: &mut [(Vector3<f64>, Vector3<f64>)] = &mut sc.acc;
+        let blocks = sc.batch.blocks();
+        let (who, shear) = (&sc.who[..], &mut shear[..]);
         // A sphere's pairs are consecutive: sum them here, add to `acc` once.
         let (mut cur, mut f_i, mut tq_sum) = (usize::MAX, Vector3::zeros(), Vector3::zeros());
-        for c in 0..pairs {
-            let [i, j, slot] = sc.who[c].map(|v| v as usize);
+        for (c, w) in who[..pairs].iter().enumerate() {
+            let [i, j, slot] = w.map(|v| v as usize);
             if i != cur {
                 if let Some(a) = acc.get_mut(cur) {
                     a.0 += f_i;
@@ -922,7 +927,7 @@ impl ForceContext<'_> {
                 }
                 (cur, f_i, tq_sum) = (i, Vector3::zeros(), Vector3::zeros());
             }
-            let [f, tq_i, tq_j, sh] = batch.result(c);
+            let [f, tq_i, tq_j, sh] = result_in(blocks, c);
             shear[slot] = sh;
             f_i += f;
             tq_sum += tq_i;
@@ -936,9 +941,9 @@ impl ForceContext<'_> {
         // The cylinder's contacts, then the planes': for each sphere and each wall, the order
         // of `PipeWalls::contacts`.
         let lanes = cylinder.chain(planes);
-        for (c, k) in (pairs..sc.who.len()).zip(lanes) {
-            let [i, wall, slot] = sc.who[c].map(|v| v as usize);
-            let [f, tq_i, _, sh] = batch.result(k);
+        for (w, k) in who[pairs..].iter().zip(lanes) {
+            let [i, wall, slot] = w.map(|v| v as usize);
+            let [f, tq_i, _, sh] = result_in(blocks, k);
             wall_shear[slot][wall] = sh;
             sc.wall_force[wall] += f;
             acc[i].0 += f;
