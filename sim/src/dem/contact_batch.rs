@@ -72,7 +72,8 @@ const IDLE: StagedContact = StagedContact {
     overlap_m: 2.0,
     arm_i_m: 1.0,
     arm_j_m: 1.0,
-    r_eff_m: 1.0,
+    // `pair_r_eff` of its radii: a pair pass reads what the geometry pass would compute.
+    r_eff_m: 0.5,
     m_eff_kg: 1.0,
     dv: Vector3::new(0.0, 0.0, 0.0),
     w_i: Vector3::new(0.0, 0.0, 0.0),
@@ -99,6 +100,14 @@ pub fn restage_pair(
     put(&mut b.dv, l, dv);
     put(&mut b.w_i, l, w_i);
     put(&mut b.w_j, l, w_j);
+}
+
+/// R* = r_i r_j / (r_i + r_j) of a pair of radii r_i, r_j (m), `rsum` = r_i + r_j: what a
+/// pair is staged with for [`ContactBatch::pair_forces`], and what
+/// [`ContactBatch::pair_geometry`] computes (the same operations, so the same bits).
+#[inline(always)]
+pub fn pair_r_eff(ri: f64, rj: f64, rsum: f64) -> f64 {
+    ri * rj * (1.0 / rsum)
 }
 
 /// [`ContactBatch::result`] of contact `k` in `blocks` ([`ContactBatch::blocks`]).
@@ -214,7 +223,9 @@ impl ContactBatch {
 
     /// [`ContactBatch::pair_geometry`] and [`ContactBatch::hertz_mindlin`] in one pass over
     /// the blocks (the geometry stays in registers: n, overlap, arms and R* are not written
-    /// back), with the same arithmetic, so the same forces, torques and histories.
+    /// back), with the same arithmetic, so the same forces, torques and histories. The pairs
+    /// are staged with R* too ([`pair_r_eff`]; one division per pair at staging instead of
+    /// one per step while a pair stays staged).
     pub fn pair_forces(&mut self, mat: &ContactMaterial, range: std::ops::Range<usize>, dt_s: f64) {
         self.hertz_mindlin_from::<PAIR>(mat, range, dt_s);
     }
@@ -252,27 +263,33 @@ impl ContactBatch {
 }
 
 impl Block {
-    /// Lane l's unit normal, overlap, lever arms and R* from its staged offset and radii.
+    /// Lane l's unit normal, overlap, lever arms and R* from its staged offset and radii;
+    /// with `STAGED_R_EFF`, R* as staged ([`pair_r_eff`]) instead of computed again.
     #[inline(always)]
-    fn geometry_of(&self, l: usize) -> ([f64; 3], f64, f64, f64, f64) {
+    fn geometry_of<const STAGED_R_EFF: bool>(&self, l: usize) -> ([f64; 3], f64, f64, f64, f64) {
         let (dx, dy, dz) = (self.n[0][l], self.n[1][l], self.n[2][l]);
         let dist = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv = 1.0 / dist;
         let (ri, rj, rsum) = (self.arm_i_m[l], self.arm_j_m[l], self.overlap_m[l]);
         let overlap = rsum - dist;
+        let r_eff = if STAGED_R_EFF {
+            self.r_eff_m[l]
+        } else {
+            pair_r_eff(ri, rj, rsum)
+        };
         (
             [dx * inv, dy * inv, dz * inv],
             overlap,
             ri - 0.5 * overlap,
             rj - 0.5 * overlap,
-            ri * rj * (1.0 / rsum),
+            r_eff,
         )
     }
 
     #[inline(always)]
     fn pair_geometry(&mut self) {
         for l in 0..LANES {
-            let (n, overlap, arm_i, arm_j, r_eff) = self.geometry_of(l);
+            let (n, overlap, arm_i, arm_j, r_eff) = self.geometry_of::<false>(l);
             self.n[0][l] = n[0];
             self.n[1][l] = n[1];
             self.n[2][l] = n[2];
@@ -320,7 +337,8 @@ impl Block {
         );
         for l in 0..LANES {
             let ([n0, n1, n2], overlap, ci, cj, r_eff) = if GEOM == PAIR {
-                self.geometry_of(l)
+                // R* as staged: a pair's radii do not change while it stays staged.
+                self.geometry_of::<true>(l)
             } else if GEOM == CYLINDER {
                 self.cylinder_geometry_of(l)
             } else {
@@ -422,7 +440,7 @@ impl Pass for Geometry {
 
 /// What a block's lanes hold when Hertz–Mindlin runs: the geometry itself, …
 const GIVEN: u8 = 0;
-/// … a pair's offset x_j − x_i and radii (see [`ContactBatch::pair_geometry`]), …
+/// … a pair's offset x_j − x_i, radii and R* (see [`ContactBatch::pair_forces`]), …
 const PAIR: u8 = 1;
 /// … or a cylinder contact's centre (x, y), R − r and r.
 const CYLINDER: u8 = 2;
@@ -559,7 +577,7 @@ mod tests {
                     overlap_m: ri + rj,
                     arm_i_m: ri,
                     arm_j_m: rj,
-                    r_eff_m: 0.0,
+                    r_eff_m: pair_r_eff(ri, rj, ri + rj),
                     m_eff_kg: rng.random_range(1e-4..2e-4),
                     dv: r(&mut rng, 0.5),
                     w_i: r(&mut rng, 200.0),

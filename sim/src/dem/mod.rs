@@ -21,7 +21,7 @@ pub mod walls;
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
 use contact::ContactMaterial;
-use contact_batch::{restage_pair, result_in, ContactBatch, StagedContact};
+use contact_batch::{pair_r_eff, restage_pair, result_in, ContactBatch, StagedContact};
 use integrate::{BodyKind, BodyRange};
 use nalgebra::{UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
@@ -735,13 +735,13 @@ impl ForceContext<'_> {
                     sc.apart.push([i as u32, j as u32]);
                     continue;
                 }
-                // Staged raw; `pair_forces` turns offset and radii into n, δ, arms, R*.
+                // Staged raw (and R*); `pair_forces` turns offset and radii into n, δ, arms.
                 batch.push(&StagedContact {
                     n: d,
                     overlap_m: rsum,
                     arm_i_m: ri,
                     arm_j_m: rj,
-                    r_eff_m: 0.0,
+                    r_eff_m: pair_r_eff(ri, rj, rsum),
                     m_eff_kg: self.pair_m_eff[k],
                     dv: self.vel[j] - vi,
                     w_i: wi,
