@@ -102,6 +102,12 @@ pub fn restage_pair(
     put(&mut b.w_j, l, w_j);
 }
 
+/// r_i + r_j of pair `k` in `blocks`, as staged ([`ContactBatch::pair_forces`] leaves it).
+#[inline(always)]
+pub fn staged_radius_sum(blocks: &[Block], k: usize) -> f64 {
+    blocks[k / LANES].overlap_m[k % LANES]
+}
+
 /// R* = r_i r_j / (r_i + r_j) of a pair of radii r_i, r_j (m), `rsum` = r_i + r_j: what a
 /// pair is staged with for [`ContactBatch::pair_forces`], and what
 /// [`ContactBatch::pair_geometry`] computes (the same operations, so the same bits).

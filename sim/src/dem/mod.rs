@@ -21,7 +21,9 @@ pub mod walls;
 use crate::team::SpinTeam;
 use clump::ClumpTemplate;
 use contact::ContactMaterial;
-use contact_batch::{pair_r_eff, restage_pair, result_in, ContactBatch, StagedContact};
+use contact_batch::{
+    pair_r_eff, restage_pair, result_in, staged_radius_sum, ContactBatch, StagedContact,
+};
 use integrate::{BodyKind, BodyRange};
 use nalgebra::{UnitQuaternion, Vector3};
 use neighbor::{Domain, NeighborList};
@@ -681,8 +683,8 @@ struct ForceScratch {
     who: Vec<[u32; 3]>,
     /// Sphere pairs at the head of `batch` and `who` (the pairs that touched at the last step).
     pairs: usize,
-    /// The listed pairs that were apart at the last step: spheres i and j.
-    apart: Vec<[u32; 2]>,
+    /// The listed pairs that were apart at the last step.
+    apart: Vec<ApartPair>,
     /// The neighbour list build and sphere range the staged pairs belong to.
     staged_for: Option<(u64, usize, usize)>,
     /// Steps before the next try to restage, and the wait after the next failed one.
@@ -690,6 +692,15 @@ struct ForceScratch {
     reuse_backoff: u8,
     /// Steps whose pairs were restaged (not staged afresh).
     restaged: u64,
+}
+
+/// A listed pair found apart at staging: spheres i < j and (r_i + r_j)² (m²), the squared
+/// distance below which they touch.
+#[derive(Debug, Clone, Copy)]
+struct ApartPair {
+    i: u32,
+    j: u32,
+    touch_d2_m2: f64,
 }
 
 /// Read-only view of what the force loop needs.
@@ -732,7 +743,11 @@ impl ForceContext<'_> {
                 let rsum = ri + rj;
                 if d.norm_squared() >= rsum * rsum {
                     shear[k - pair_base] = Vector3::zeros();
-                    sc.apart.push([i as u32, j as u32]);
+                    sc.apart.push(ApartPair {
+                        i: i as u32,
+                        j: j as u32,
+                        touch_d2_m2: rsum * rsum,
+                    });
                     continue;
                 }
                 // Staged raw (and R*); `pair_forces` turns offset and radii into n, δ, arms.
@@ -760,16 +775,16 @@ impl ForceContext<'_> {
     /// touching is apart (nothing usable staged: `stage_pairs` must run).
     fn restage_pairs(&self, sc: &mut ForceScratch) -> bool {
         // Both lists run in ascending i: sphere i's values are loaded once for its pairs.
+        // The radii's sums come from staging: the apart list's, and the touching pairs'
+        // in their lanes.
         let mut cur = usize::MAX;
-        let (mut pi, mut ri) = (Vector3::zeros(), 0.0);
-        for &[i, j] in &sc.apart {
-            let (i, j) = (i as usize, j as usize);
+        let mut pi = Vector3::zeros();
+        for a in &sc.apart {
+            let (i, j) = (a.i as usize, a.j as usize);
             if i != cur {
-                (cur, pi, ri) = (i, self.pos[i], self.radius[i]);
+                (cur, pi) = (i, self.pos[i]);
             }
-            let d = self.pos[j] - pi;
-            let rsum = ri + self.radius[j];
-            if d.norm_squared() < rsum * rsum {
+            if (self.pos[j] - pi).norm_squared() < a.touch_d2_m2 {
                 return false;
             }
         }
@@ -779,11 +794,11 @@ impl ForceContext<'_> {
         for (c, &[i, j, _]) in sc.who[..sc.pairs].iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             if i != cur {
-                (cur, pi, ri) = (i, self.pos[i], self.radius[i]);
+                (cur, pi) = (i, self.pos[i]);
                 (vi, wi) = (self.vel[i], self.omega[self.sph_body[i] as usize]);
             }
             let d = self.pos[j] - pi;
-            let rsum = ri + self.radius[j];
+            let rsum = staged_radius_sum(blocks, c);
             if d.norm_squared() >= rsum * rsum {
                 return false;
             }
