@@ -3,11 +3,12 @@
 //! ([`DemState::steps`](super::DemState::steps)). Each thread takes a [`BodyRange`]: a
 //! contiguous range of bodies and their spheres.
 
+use super::aos_lanes::{self, Isa};
 use super::clump::ClumpTemplate;
 use super::contact_batch::LANES;
 use super::kick_lanes::{self, kick_drift_block, KickBlock, KickConstants};
 use super::rotation;
-use super::{aos_lanes, Bodies, ForceScratch, Spheres};
+use super::{Bodies, ForceScratch, Spheres};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// One thread's ranges of every body and sphere array.
@@ -137,9 +138,14 @@ impl<'a> BodyRange<'a> {
             i,
             tpl.offsets.len(),
         ) {
-            if aos_lanes::available() {
-                // SAFETY: the CPU has AVX-512F (checked).
-                return unsafe { self.kick_drift_lanes_avx512(i, k0, tpl.offsets.len(), &c) };
+            let per = tpl.offsets.len();
+            // SAFETY: the CPU has the ISA (checked by `isa`).
+            match aos_lanes::isa() {
+                Some(Isa::Avx512) => {
+                    return unsafe { avx512::kick_drift_lanes(self, i, k0, per, &c) }
+                }
+                Some(Isa::Avx2) => return unsafe { avx2::kick_drift_lanes(self, i, k0, per, &c) },
+                None => {}
             }
         }
         let mut blk = KickBlock::default();
@@ -181,85 +187,6 @@ impl<'a> BodyRange<'a> {
                 self.place_on_axis(spheres, x, v, w, lane(&blk.e3, l));
             }
         }
-        true
-    }
-
-    /// [`Self::kick_drift_lanes`] with the block moved in and out by AVX-512 transposes (the
-    /// same bits): bodies i..i + LANES, their spheres from chunk index `k0`, `per` each.
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn kick_drift_lanes_avx512(
-        &mut self,
-        i: usize,
-        k0: usize,
-        per: usize,
-        c: &KickConstants,
-    ) -> bool {
-        use aos_lanes::{load3, load_quat};
-        let mut blk = KickBlock {
-            vel: load3(self.vel, i),
-            force: load3(self.force, i),
-            ang: load3(self.ang, i),
-            torque: load3(self.torque, i),
-            pos: load3(self.pos, i),
-            quat: load_quat(self.quat, i),
-            ..KickBlock::default()
-        };
-        self.kick_block_avx512(i, k0, per, c, &mut blk)
-    }
-
-    /// Kicks and drifts `blk` (bodies i..i + LANES, loaded) and stores it and the bodies'
-    /// spheres; false, with nothing stored, as [`kick_lanes::block`].
-    ///
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn kick_block_avx512(
-        &mut self,
-        i: usize,
-        k0: usize,
-        per: usize,
-        c: &KickConstants,
-        blk: &mut KickBlock,
-    ) -> bool {
-        use aos_lanes::{lanes, load3_pairs, store3, store3_pairs, store_quat, Lanes};
-        // Inlined here (this function is compiled for AVX-512), the block stays in registers.
-        if !kick_lanes::block(blk, c) {
-            return false;
-        }
-        store3(self.vel, i, &blk.vel);
-        store3(self.ang, i, &blk.ang);
-        store3(self.pos, i, &blk.pos);
-        store3(self.omega, i, &blk.omega);
-        store_quat(self.quat, i, &blk.quat);
-        if per == 1 {
-            // `place_lone`.
-            store3(self.arm, k0, &[[0.0; LANES]; 3]);
-            store3(self.spos, k0, &blk.pos);
-            store3(self.svel, k0, &blk.vel);
-            return true;
-        }
-        // `place_on_axis`: arm = z e3, x + arm, v + ω × arm, per sphere of each body.
-        let off = load3_pairs(self.offset, k0);
-        let (e3, w) = (&blk.e3, &blk.omega);
-        let mut arm = [[[0.0; LANES]; 3]; 2];
-        let (mut spos, mut svel) = (arm, arm);
-        for s in 0..2 {
-            let z = &off[s][2];
-            let a: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| e3[d][l] * z[l]));
-            let cross = [
-                lanes(|l| w[1][l] * a[2][l] - w[2][l] * a[1][l]),
-                lanes(|l| w[2][l] * a[0][l] - w[0][l] * a[2][l]),
-                lanes(|l| w[0][l] * a[1][l] - w[1][l] * a[0][l]),
-            ];
-            spos[s] = std::array::from_fn(|d| lanes(|l| blk.pos[d][l] + a[d][l]));
-            svel[s] = std::array::from_fn(|d| lanes(|l| blk.vel[d][l] + cross[d][l]));
-            arm[s] = a;
-        }
-        store3_pairs(self.arm, k0, &arm);
-        store3_pairs(self.spos, k0, &spos);
-        store3_pairs(self.svel, k0, &svel);
         true
     }
 
@@ -341,7 +268,7 @@ impl<'a> BodyRange<'a> {
     }
 
     /// The final kick. Runs of eight bodies of one lone-sphere or duo template go through SIMD
-    /// lanes moved in and out by AVX-512 transposes where the CPU has them (the same bits),
+    /// lanes moved in and out by AVX-512 or AVX2 transposes where the CPU has them (the same bits),
     /// the rest body by body.
     pub(super) fn finish(
         &mut self,
@@ -382,14 +309,22 @@ impl<'a> BodyRange<'a> {
             let m = lane_span(self.template, kinds, i);
             let t = self.template[i] as usize;
             #[cfg(target_arch = "x86_64")]
-            if m == LANES && aos_lanes::available() {
+            if let (LANES, Some(isa)) = (m, aos_lanes::isa()) {
                 let tpl = &templates[t];
                 let per = tpl.offsets.len();
                 if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per)
                 {
                     let c = kick_constants(tpl, kinds[t], dt, h);
-                    // SAFETY: the CPU has AVX-512F (checked).
-                    if !unsafe { self.finish_kick_lanes_avx512(i, k0, tpl, g, h_final, &c) } {
+                    // SAFETY: the CPU has the ISA (checked by `isa`).
+                    let kicked = unsafe {
+                        match isa {
+                            Isa::Avx512 => {
+                                avx512::finish_kick_lanes(self, i, k0, tpl, g, h_final, &c)
+                            }
+                            Isa::Avx2 => avx2::finish_kick_lanes(self, i, k0, tpl, g, h_final, &c),
+                        }
+                    };
+                    if !kicked {
                         for b in i..i + m {
                             self.kick_drift_one(b, templates, kinds, dt, h);
                         }
@@ -432,54 +367,23 @@ impl<'a> BodyRange<'a> {
         h: f64,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if m == LANES && aos_lanes::available() {
+        if let (LANES, Some(isa)) = (m, aos_lanes::isa()) {
             let tpl = &templates[self.template[i] as usize];
             let per = tpl.offsets.len();
             if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per) {
-                // SAFETY: the CPU has AVX-512F (checked).
-                unsafe { self.finish_lanes_avx512(i, k0, tpl, g, h) };
+                // SAFETY: the CPU has the ISA (checked by `isa`).
+                unsafe {
+                    match isa {
+                        Isa::Avx512 => avx512::finish_lanes(self, i, k0, tpl, g, h),
+                        Isa::Avx2 => avx2::finish_lanes(self, i, k0, tpl, g, h),
+                    }
+                }
                 return;
             }
         }
         for b in i..i + m {
             self.finish_one(b, &templates[self.template[b] as usize], g, h);
         }
-    }
-
-    /// [`Self::finish_lanes_avx512`] then [`Self::kick_drift_lanes_avx512`] in one function
-    /// compiled for AVX-512, the block kept in registers between them (ω at the full step,
-    /// which the kick-drift overwrites, not computed). False when the kick-drift's lanes
-    /// fail: then the final kick is stored and the kick-drift is left to be done.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn finish_kick_lanes_avx512(
-        &mut self,
-        i: usize,
-        k0: usize,
-        tpl: &ClumpTemplate,
-        g: Vector3<f64>,
-        h_final: f64,
-        c: &KickConstants,
-    ) -> bool {
-        use aos_lanes::{load3, load_quat, store3};
-        let [f, tq, v, am] = self.final_kick_avx512(i, k0, tpl, g, h_final);
-        store3(self.force, i, &f);
-        store3(self.torque, i, &tq);
-        let mut blk = KickBlock {
-            vel: v,
-            force: f,
-            ang: am,
-            torque: tq,
-            pos: load3(self.pos, i),
-            quat: load_quat(self.quat, i),
-            ..KickBlock::default()
-        };
-        if self.kick_block_avx512(i, k0, tpl.offsets.len(), c, &mut blk) {
-            return true;
-        }
-        store3(self.vel, i, &v);
-        store3(self.ang, i, &am);
-        false
     }
 
     /// Body i: its force and torque from its spheres', gravity, the second half kick, ω.
@@ -507,99 +411,225 @@ impl<'a> BodyRange<'a> {
             }
         };
     }
+}
 
-    /// [`Self::finish_one`] for bodies i..i + LANES of template `tpl` (a lone sphere or a
-    /// symmetric top of two spheres on its axis), their spheres from chunk index `k0`: the same
-    /// operations in the same order, lane by lane.
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn finish_lanes_avx512(
-        &mut self,
-        i: usize,
-        k0: usize,
-        tpl: &ClumpTemplate,
-        g: Vector3<f64>,
-        h: f64,
-    ) {
-        use aos_lanes::{lanes, load_quat, store3, Lanes};
-        let [f, tq, v, am] = self.final_kick_avx512(i, k0, tpl, g, h);
-        let inv = tpl.inv_inertia;
-        let w: [Lanes; 3] = if tpl.symmetry == rotation::Symmetry::SymmetricTop {
-            // `rotation::body_z_axis`, then `rotation::omega_of_top`.
-            let [qw, qi, qj, qk] = load_quat(self.quat, i);
-            let e3 = [
-                lanes(|l| qw[l] * qj[l] * 2.0 + qi[l] * qk[l] * 2.0),
-                lanes(|l| qj[l] * qk[l] * 2.0 - qw[l] * qi[l] * 2.0),
-                lanes(|l| qw[l] * qw[l] - qi[l] * qi[l] - qj[l] * qj[l] + qk[l] * qk[l]),
-            ];
-            let k = lanes(|l| {
-                (am[0][l] * e3[0][l] + am[1][l] * e3[1][l] + am[2][l] * e3[2][l]) * (inv.z - inv.x)
-            });
-            std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x + e3[d][l] * k[l]))
-        } else {
-            std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x))
-        };
-        let out = [f, tq, v, am, w];
-        store3(self.force, i, &out[0]);
-        store3(self.torque, i, &out[1]);
-        store3(self.vel, i, &out[2]);
-        store3(self.ang, i, &out[3]);
-        store3(self.omega, i, &out[4]);
-    }
+/// The lane paths of the kick-drift and the final kick for one ISA of [`aos_lanes`]
+/// (`$isa`, compiled with `$feature`): blocks of eight bodies moved in and out of the lanes by
+/// that ISA's transposes. The callers check the CPU ([`aos_lanes::isa`]).
+macro_rules! lane_paths {
+    ($isa:ident, $feature:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        mod $isa {
+            use super::*;
+            use aos_lanes::$isa::{
+                load3, load3_pairs, load_quat, store3, store3_pairs, store_quat,
+            };
+            use aos_lanes::{lanes, Lanes};
 
-    /// The final kick of bodies i..i + LANES in lanes, nothing stored: their forces, torques,
-    /// velocities and angular momenta.
-    ///
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn final_kick_avx512(
-        &self,
-        i: usize,
-        k0: usize,
-        tpl: &ClumpTemplate,
-        g: Vector3<f64>,
-        h: f64,
-    ) -> [[aos_lanes::Lanes; 3]; 4] {
-        use aos_lanes::{lanes, load3, load3_pairs, Lanes};
-        let per = tpl.offsets.len();
-        let spheres = |v: &[Vector3<f64>]| -> [[Lanes; 3]; 2] {
-            if per == 1 {
-                [load3(v, k0), [[0.0; LANES]; 3]]
-            } else {
-                load3_pairs(v, k0)
+            /// [`BodyRange::kick_drift_lanes`] with the block moved in and out by the transposes (the
+            /// same bits): bodies i..i + LANES, their spheres from chunk index `k0`, `per` each.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            pub(super) fn kick_drift_lanes(
+                r: &mut BodyRange,
+                i: usize,
+                k0: usize,
+                per: usize,
+                c: &KickConstants,
+            ) -> bool {
+                let mut blk = KickBlock {
+                    vel: load3(r.vel, i),
+                    force: load3(r.force, i),
+                    ang: load3(r.ang, i),
+                    torque: load3(r.torque, i),
+                    pos: load3(r.pos, i),
+                    quat: load_quat(r.quat, i),
+                    ..KickBlock::default()
+                };
+                kick_block(r, i, k0, per, c, &mut blk)
             }
-        };
-        let (sf, ext, arm, stq) = (
-            spheres(self.sforce),
-            spheres(self.ext),
-            spheres(self.arm),
-            spheres(self.storque),
-        );
-        let (vel, ang) = (load3(self.vel, i), load3(self.ang, i));
-        let hm = h * tpl.inv_mass;
-        // Every line below is one operation over the eight lanes.
-        let mut f: [Lanes; 3] = std::array::from_fn(|d| [g[d] * tpl.mass_kg; LANES]);
-        let mut tq = [[0.0; LANES]; 3];
-        for s in 0..per {
-            let fk: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| sf[s][d][l] + ext[s][d][l]));
-            let a = &arm[s];
-            let cross = [
-                lanes(|l| a[1][l] * fk[2][l] - a[2][l] * fk[1][l]),
-                lanes(|l| a[2][l] * fk[0][l] - a[0][l] * fk[2][l]),
-                lanes(|l| a[0][l] * fk[1][l] - a[1][l] * fk[0][l]),
-            ];
-            for d in 0..3 {
-                f[d] = lanes(|l| f[d][l] + fk[d][l]);
-                tq[d] = lanes(|l| tq[d][l] + (cross[d][l] + stq[s][d][l]));
+
+            /// Kicks and drifts `blk` (bodies i..i + LANES, loaded) and stores it and the bodies'
+            /// spheres; false, with nothing stored, as [`kick_lanes::block`].
+            ///
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn kick_block(
+                r: &mut BodyRange,
+                i: usize,
+                k0: usize,
+                per: usize,
+                c: &KickConstants,
+                blk: &mut KickBlock,
+            ) -> bool {
+                // Inlined here (this function is compiled for the ISA), the block stays in registers.
+                if !kick_lanes::block(blk, c) {
+                    return false;
+                }
+                store3(r.vel, i, &blk.vel);
+                store3(r.ang, i, &blk.ang);
+                store3(r.pos, i, &blk.pos);
+                store3(r.omega, i, &blk.omega);
+                store_quat(r.quat, i, &blk.quat);
+                if per == 1 {
+                    // `place_lone`.
+                    store3(r.arm, k0, &[[0.0; LANES]; 3]);
+                    store3(r.spos, k0, &blk.pos);
+                    store3(r.svel, k0, &blk.vel);
+                    return true;
+                }
+                // `place_on_axis`: arm = z e3, x + arm, v + ω × arm, per sphere of each body.
+                let off = load3_pairs(r.offset, k0);
+                let (e3, w) = (&blk.e3, &blk.omega);
+                let mut arm = [[[0.0; LANES]; 3]; 2];
+                let (mut spos, mut svel) = (arm, arm);
+                for s in 0..2 {
+                    let z = &off[s][2];
+                    let a: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| e3[d][l] * z[l]));
+                    let cross = [
+                        lanes(|l| w[1][l] * a[2][l] - w[2][l] * a[1][l]),
+                        lanes(|l| w[2][l] * a[0][l] - w[0][l] * a[2][l]),
+                        lanes(|l| w[0][l] * a[1][l] - w[1][l] * a[0][l]),
+                    ];
+                    spos[s] = std::array::from_fn(|d| lanes(|l| blk.pos[d][l] + a[d][l]));
+                    svel[s] = std::array::from_fn(|d| lanes(|l| blk.vel[d][l] + cross[d][l]));
+                    arm[s] = a;
+                }
+                store3_pairs(r.arm, k0, &arm);
+                store3_pairs(r.spos, k0, &spos);
+                store3_pairs(r.svel, k0, &svel);
+                true
+            }
+
+            /// [`finish_lanes`] then [`kick_drift_lanes`] in one function
+            /// compiled for the ISA, the block kept in registers between them (ω at the full step,
+            /// which the kick-drift overwrites, not computed). False when the kick-drift's lanes
+            /// fail: then the final kick is stored and the kick-drift is left to be done.
+            #[target_feature(enable = $feature)]
+            pub(super) fn finish_kick_lanes(
+                r: &mut BodyRange,
+                i: usize,
+                k0: usize,
+                tpl: &ClumpTemplate,
+                g: Vector3<f64>,
+                h_final: f64,
+                c: &KickConstants,
+            ) -> bool {
+                let [f, tq, v, am] = final_kick(r, i, k0, tpl, g, h_final);
+                store3(r.force, i, &f);
+                store3(r.torque, i, &tq);
+                let mut blk = KickBlock {
+                    vel: v,
+                    force: f,
+                    ang: am,
+                    torque: tq,
+                    pos: load3(r.pos, i),
+                    quat: load_quat(r.quat, i),
+                    ..KickBlock::default()
+                };
+                if kick_block(r, i, k0, tpl.offsets.len(), c, &mut blk) {
+                    return true;
+                }
+                store3(r.vel, i, &v);
+                store3(r.ang, i, &am);
+                false
+            }
+
+            /// [`BodyRange::finish_one`] for bodies i..i + LANES of template `tpl` (a lone sphere or a
+            /// symmetric top of two spheres on its axis), their spheres from chunk index `k0`: the same
+            /// operations in the same order, lane by lane.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            pub(super) fn finish_lanes(
+                r: &mut BodyRange,
+                i: usize,
+                k0: usize,
+                tpl: &ClumpTemplate,
+                g: Vector3<f64>,
+                h: f64,
+            ) {
+                let [f, tq, v, am] = final_kick(r, i, k0, tpl, g, h);
+                let inv = tpl.inv_inertia;
+                let w: [Lanes; 3] = if tpl.symmetry == rotation::Symmetry::SymmetricTop {
+                    // `rotation::body_z_axis`, then `rotation::omega_of_top`.
+                    let [qw, qi, qj, qk] = load_quat(r.quat, i);
+                    let e3 = [
+                        lanes(|l| qw[l] * qj[l] * 2.0 + qi[l] * qk[l] * 2.0),
+                        lanes(|l| qj[l] * qk[l] * 2.0 - qw[l] * qi[l] * 2.0),
+                        lanes(|l| qw[l] * qw[l] - qi[l] * qi[l] - qj[l] * qj[l] + qk[l] * qk[l]),
+                    ];
+                    let k = lanes(|l| {
+                        (am[0][l] * e3[0][l] + am[1][l] * e3[1][l] + am[2][l] * e3[2][l])
+                            * (inv.z - inv.x)
+                    });
+                    std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x + e3[d][l] * k[l]))
+                } else {
+                    std::array::from_fn(|d| lanes(|l| am[d][l] * inv.x))
+                };
+                let out = [f, tq, v, am, w];
+                store3(r.force, i, &out[0]);
+                store3(r.torque, i, &out[1]);
+                store3(r.vel, i, &out[2]);
+                store3(r.ang, i, &out[3]);
+                store3(r.omega, i, &out[4]);
+            }
+
+            /// The final kick of bodies i..i + LANES in lanes, nothing stored: their forces, torques,
+            /// velocities and angular momenta.
+            ///
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn final_kick(
+                r: &BodyRange,
+                i: usize,
+                k0: usize,
+                tpl: &ClumpTemplate,
+                g: Vector3<f64>,
+                h: f64,
+            ) -> [[Lanes; 3]; 4] {
+                let per = tpl.offsets.len();
+                let spheres = |v: &[Vector3<f64>]| -> [[Lanes; 3]; 2] {
+                    if per == 1 {
+                        [load3(v, k0), [[0.0; LANES]; 3]]
+                    } else {
+                        load3_pairs(v, k0)
+                    }
+                };
+                let (sf, ext, arm, stq) = (
+                    spheres(r.sforce),
+                    spheres(r.ext),
+                    spheres(r.arm),
+                    spheres(r.storque),
+                );
+                let (vel, ang) = (load3(r.vel, i), load3(r.ang, i));
+                let hm = h * tpl.inv_mass;
+                // Every line below is one operation over the eight lanes.
+                let mut f: [Lanes; 3] = std::array::from_fn(|d| [g[d] * tpl.mass_kg; LANES]);
+                let mut tq = [[0.0; LANES]; 3];
+                for s in 0..per {
+                    let fk: [Lanes; 3] =
+                        std::array::from_fn(|d| lanes(|l| sf[s][d][l] + ext[s][d][l]));
+                    let a = &arm[s];
+                    let cross = [
+                        lanes(|l| a[1][l] * fk[2][l] - a[2][l] * fk[1][l]),
+                        lanes(|l| a[2][l] * fk[0][l] - a[0][l] * fk[2][l]),
+                        lanes(|l| a[0][l] * fk[1][l] - a[1][l] * fk[0][l]),
+                    ];
+                    for d in 0..3 {
+                        f[d] = lanes(|l| f[d][l] + fk[d][l]);
+                        tq[d] = lanes(|l| tq[d][l] + (cross[d][l] + stq[s][d][l]));
+                    }
+                }
+                let am: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| ang[d][l] + tq[d][l] * h));
+                let v: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| vel[d][l] + f[d][l] * hm));
+                [f, tq, v, am]
             }
         }
-        let am: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| ang[d][l] + tq[d][l] * h));
-        let v: [Lanes; 3] = std::array::from_fn(|d| lanes(|l| vel[d][l] + f[d][l] * hm));
-        [f, tq, v, am]
-    }
+    };
 }
+
+lane_paths!(avx512, "avx512f");
+lane_paths!(avx2, "avx2");
 
 /// How a template's step can be taken: the fast paths need fewer operations and give the
 /// same bits as the general one.

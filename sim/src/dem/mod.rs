@@ -1072,7 +1072,7 @@ mod tests {
     }
 
     /// Duos and lone spheres poured onto the floor, stepped through the fast paths (SIMD
-    /// lanes, AVX-512 transposes where the CPU has them, the last step's contacts restaged)
+    /// lanes, AVX-512 or AVX2 transposes where the CPU has them, the last step's contacts restaged)
     /// and through the general paths for the whole step (kick-drift and final kick, contacts
     /// staged afresh): the same bits, with contact forces and torques acting.
     #[test]
