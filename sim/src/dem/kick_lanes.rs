@@ -84,6 +84,18 @@ fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 /// the block can stay in registers).
 #[inline(always)]
 pub fn block(b: &mut KickBlock, c: &KickConstants) -> bool {
+    // The template's kind picked once for the block: tested inside the lane loop, it became
+    // masked stores of e3 and ω (slow on AMD's cores: 15 % of the kick-drift there).
+    if c.top {
+        block_of::<true>(b, c)
+    } else {
+        block_of::<false>(b, c)
+    }
+}
+
+/// [`block`] for an axial top (`TOP`) or a lone sphere.
+#[inline(always)]
+fn block_of<const TOP: bool>(b: &mut KickBlock, c: &KickConstants) -> bool {
     let [ix, _, iz] = c.inv_inertia;
     let mut ok = true;
     for l in 0..LANES {
@@ -98,7 +110,7 @@ pub fn block(b: &mut KickBlock, c: &KickConstants) -> bool {
         ok &= t2 < SERIES_LIMIT;
         let (s, co) = series(t2 * 0.25);
         let mut qq = qmul([co, t[0] * s, t[1] * s, t[2] * s], q);
-        if c.top {
+        if TOP {
             // Turn about the old body z axis by L_z dt (1/I_z − 1/I_x).
             let [w, qi, qj, qk] = q;
             let e3_old = [
@@ -128,7 +140,7 @@ pub fn block(b: &mut KickBlock, c: &KickConstants) -> bool {
         for (lanes, e) in b.quat.iter_mut().zip(qn) {
             lanes[l] = e;
         }
-        if c.top {
+        if TOP {
             // `rotation::body_z_axis` and `rotation::omega_of_top`.
             let [w, qi, qj, qk] = qn;
             let (ww, ii, jj, kk) = (w * w, qi * qi, qj * qj, qk * qk);
