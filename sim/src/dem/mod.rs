@@ -547,7 +547,12 @@ impl DemState {
             jobs.push((lo, hi, mine, wmine, buf));
         }
         run_chunks(&mut self.team, threads, jobs, |(lo, hi, sh, wsh, buf)| {
-            ctx.run(*lo, *hi, sh, wsh, buf)
+            // The staging and the adding of results compiled for this CPU's SIMD too: the
+            // scalar code in VEX form (three operands, fewer copies).
+            simd::on_widest_simd(
+                #[inline(always)]
+                || ctx.run(*lo, *hi, sh, wsh, buf),
+            )
         });
     }
 
@@ -726,6 +731,7 @@ struct ForceContext<'a> {
 impl ForceContext<'_> {
     /// Stages every touching listed pair of spheres lo..hi, clears the histories of the
     /// others and notes them as apart.
+    #[inline(always)]
     fn stage_pairs(&self, lo: usize, hi: usize, shear: &mut [Vector3<f64>], sc: &mut ForceScratch) {
         let pair_base = self.start[lo];
         let batch = &mut sc.batch;
@@ -773,6 +779,7 @@ impl ForceContext<'_> {
     /// their lanes), with the same arithmetic as
     /// [`ForceContext::stage_pairs`]; false when a pair then apart touches now or one then
     /// touching is apart (nothing usable staged: `stage_pairs` must run).
+    #[inline(always)]
     fn restage_pairs(&self, sc: &mut ForceScratch) -> bool {
         // Both lists run in ascending i: sphere i's values are loaded once for its pairs.
         // The radii's sums come from staging: the apart list's, and the touching pairs'
@@ -817,6 +824,7 @@ impl ForceContext<'_> {
     /// Pair and wall forces of spheres lo..hi into `sc.acc` (force, torque about the centre).
     /// Three stages: stage the contacts, run Hertz–Mindlin on all of them in one SIMD
     /// pass, then add the results to the spheres and write the histories back.
+    #[inline(always)]
     fn run(
         &self,
         lo: usize,
