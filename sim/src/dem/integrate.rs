@@ -426,8 +426,9 @@ macro_rules! lane_paths {
             };
             use aos_lanes::{lanes, Lanes};
 
-            /// [`BodyRange::kick_drift_lanes`] with the block moved in and out by the transposes (the
-            /// same bits): bodies i..i + LANES, their spheres from chunk index `k0`, `per` each.
+            /// [`BodyRange::kick_drift_lanes`] with the block moved in and out by the
+            /// transposes (the same bits): bodies i..i + LANES, their spheres from chunk index
+            /// `k0`, `per` each.
             #[inline]
             #[target_feature(enable = $feature)]
             pub(super) fn kick_drift_lanes(
@@ -462,7 +463,8 @@ macro_rules! lane_paths {
                 c: &KickConstants,
                 blk: &mut KickBlock,
             ) -> bool {
-                // Inlined here (this function is compiled for the ISA), the block stays in registers.
+                // Inlined here (this function is compiled for the ISA), the block stays in
+                // registers.
                 if !kick_lanes::block(blk, c) {
                     return false;
                 }
@@ -535,9 +537,9 @@ macro_rules! lane_paths {
                 false
             }
 
-            /// [`BodyRange::finish_one`] for bodies i..i + LANES of template `tpl` (a lone sphere or a
-            /// symmetric top of two spheres on its axis), their spheres from chunk index `k0`: the same
-            /// operations in the same order, lane by lane.
+            /// [`BodyRange::finish_one`] for bodies i..i + LANES of template `tpl` (a lone
+            /// sphere or a symmetric top of two spheres on its axis), their spheres from chunk
+            /// index `k0`: the same operations in the same order, lane by lane.
             #[inline]
             #[target_feature(enable = $feature)]
             pub(super) fn finish_lanes(
@@ -574,8 +576,8 @@ macro_rules! lane_paths {
                 store3(r.omega, i, &out[4]);
             }
 
-            /// The final kick of bodies i..i + LANES in lanes, nothing stored: their forces, torques,
-            /// velocities and angular momenta.
+            /// The final kick of bodies i..i + LANES in lanes, nothing stored: their forces,
+            /// torques, velocities and angular momenta.
             ///
             #[inline]
             #[target_feature(enable = $feature)]
