@@ -1,6 +1,6 @@
 //! The per-thread integration of bodies: the kick-drift that opens a velocity-Verlet step, the
 //! final kick that closes it, and both in one pass when one step follows another
-//! ([`DemState::steps`](super::DemState::steps)). Each thread takes a [`BodyRange`]: a
+//! ([`DemState::run_steps`](super::DemState::run_steps)). Each thread takes a [`BodyRange`]: a
 //! contiguous range of bodies and their spheres.
 
 use super::aos_lanes::{self, Isa};
@@ -10,6 +10,17 @@ use super::kick_lanes::{self, kick_drift_block, KickBlock, KickConstants};
 use super::rotation;
 use super::{Bodies, ForceScratch, Spheres};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+/// `$f($args)` of the lane paths compiled for `$isa` (the modules `avx512` and `avx2` that
+/// `lane_paths!` writes); unsafe unless `$isa` is what [`aos_lanes::isa`] gives for this CPU.
+macro_rules! on_isa {
+    ($isa:expr, $f:ident($($arg:expr),* $(,)?)) => {
+        match $isa {
+            Isa::Avx512 => avx512::$f($($arg),*),
+            Isa::Avx2 => avx2::$f($($arg),*),
+        }
+    };
+}
 
 /// One thread's ranges of every body and sphere array.
 pub(super) struct BodyRange<'a> {
@@ -138,14 +149,10 @@ impl<'a> BodyRange<'a> {
             i,
             tpl.offsets.len(),
         ) {
-            let per = tpl.offsets.len();
-            // SAFETY: the CPU has the ISA (checked by `isa`).
-            match aos_lanes::isa() {
-                Some(Isa::Avx512) => {
-                    return unsafe { avx512::kick_drift_lanes(self, i, k0, per, &c) }
-                }
-                Some(Isa::Avx2) => return unsafe { avx2::kick_drift_lanes(self, i, k0, per, &c) },
-                None => {}
+            if let Some(isa) = aos_lanes::isa() {
+                let per = tpl.offsets.len();
+                // SAFETY: the CPU has the ISA (given by `isa`).
+                return unsafe { on_isa!(isa, kick_drift_lanes(self, i, k0, per, &c)) };
             }
         }
         let mut blk = KickBlock::default();
@@ -315,14 +322,9 @@ impl<'a> BodyRange<'a> {
                 if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per)
                 {
                     let c = kick_constants(tpl, kinds[t], dt, h);
-                    // SAFETY: the CPU has the ISA (checked by `isa`).
+                    // SAFETY: the CPU has the ISA (given by `isa`).
                     let kicked = unsafe {
-                        match isa {
-                            Isa::Avx512 => {
-                                avx512::finish_kick_lanes(self, i, k0, tpl, g, h_final, &c)
-                            }
-                            Isa::Avx2 => avx2::finish_kick_lanes(self, i, k0, tpl, g, h_final, &c),
-                        }
+                        on_isa!(isa, finish_kick_lanes(self, i, k0, tpl, g, h_final, &c))
                     };
                     if !kicked {
                         for b in i..i + m {
@@ -371,13 +373,8 @@ impl<'a> BodyRange<'a> {
             let tpl = &templates[self.template[i] as usize];
             let per = tpl.offsets.len();
             if let Some(k0) = lane_spheres(self.first, self.s_first, self.sforce.len(), i, per) {
-                // SAFETY: the CPU has the ISA (checked by `isa`).
-                unsafe {
-                    match isa {
-                        Isa::Avx512 => avx512::finish_lanes(self, i, k0, tpl, g, h),
-                        Isa::Avx2 => avx2::finish_lanes(self, i, k0, tpl, g, h),
-                    }
-                }
+                // SAFETY: the CPU has the ISA (given by `isa`).
+                unsafe { on_isa!(isa, finish_lanes(self, i, k0, tpl, g, h)) };
                 return;
             }
         }
