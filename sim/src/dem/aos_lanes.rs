@@ -5,6 +5,8 @@
 //! whole step); in registers it is a few permutes per array. Pure data movement: the bits are
 //! those of the element-by-element copy.
 
+use super::simd::Simd;
+
 /// Eight values, one per lane.
 pub type Lanes = [f64; 8];
 
@@ -91,19 +93,15 @@ pub enum Isa {
     Avx2,
 }
 
-/// The widest transposes this CPU runs; `None`: element by element.
+/// The widest transposes this CPU runs — those of the width the lane kernels run at
+/// ([`super::simd`]); `None`: element by element.
 #[inline]
 pub fn isa() -> Option<Isa> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if avx512::available() {
-            return Some(Isa::Avx512);
-        }
-        if avx2::available() {
-            return Some(Isa::Avx2);
-        }
+    match super::simd::simd_level() {
+        Simd::Avx512 => Some(Isa::Avx512),
+        Simd::Avx2 => Some(Isa::Avx2),
+        Simd::Baseline => None,
     }
-    None
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -112,7 +110,9 @@ pub mod avx512 {
     use nalgebra::{UnitQuaternion, Vector3};
     use std::arch::x86_64::*;
 
-    /// Whether this CPU runs the functions below.
+    /// Whether this CPU runs the functions below (the tests' check; the DEM asks
+    /// [`super::isa`]).
+    #[cfg(test)]
     pub fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx512f")
     }
@@ -191,7 +191,7 @@ pub mod avx512 {
     /// v[i..i + 8] as x, y, z lanes.
     ///
     /// # Safety
-    /// Only on a CPU with AVX-512F ([`available`]).
+    /// Only on a CPU with AVX-512F ([`super::isa`] giving [`super::Isa::Avx512`]).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub fn load3(v: &[Vector3<f64>], i: usize) -> [Lanes; 3] {
@@ -213,7 +213,7 @@ pub mod avx512 {
     /// Writes x, y, z lanes to v[i..i + 8].
     ///
     /// # Safety
-    /// Only on a CPU with AVX-512F ([`available`]).
+    /// Only on a CPU with AVX-512F ([`super::isa`] giving [`super::Isa::Avx512`]).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub fn store3(v: &mut [Vector3<f64>], i: usize, l: &[Lanes; 3]) {
@@ -233,7 +233,7 @@ pub mod avx512 {
     /// two-sphere bodies) and the odd ones (second sphere).
     ///
     /// # Safety
-    /// Only on a CPU with AVX-512F ([`available`]).
+    /// Only on a CPU with AVX-512F ([`super::isa`] giving [`super::Isa::Avx512`]).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub fn load3_pairs(v: &[Vector3<f64>], k: usize) -> [[Lanes; 3]; 2] {
@@ -250,7 +250,7 @@ pub mod avx512 {
     /// The inverse of [`load3_pairs`].
     ///
     /// # Safety
-    /// Only on a CPU with AVX-512F ([`available`]).
+    /// Only on a CPU with AVX-512F ([`super::isa`] giving [`super::Isa::Avx512`]).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub fn store3_pairs(v: &mut [Vector3<f64>], k: usize, l: &[[Lanes; 3]; 2]) {
@@ -267,7 +267,7 @@ pub mod avx512 {
     /// q[i..i + 8] as (w, i, j, k) lanes.
     ///
     /// # Safety
-    /// Only on a CPU with AVX-512F ([`available`]).
+    /// Only on a CPU with AVX-512F ([`super::isa`] giving [`super::Isa::Avx512`]).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub fn load_quat(q: &[UnitQuaternion<f64>], i: usize) -> [Lanes; 4] {
@@ -295,7 +295,7 @@ pub mod avx512 {
     /// Writes (w, i, j, k) lanes to q[i..i + 8].
     ///
     /// # Safety
-    /// Only on a CPU with AVX-512F ([`available`]).
+    /// Only on a CPU with AVX-512F ([`super::isa`] giving [`super::Isa::Avx512`]).
     #[inline]
     #[target_feature(enable = "avx512f")]
     pub fn store_quat(q: &mut [UnitQuaternion<f64>], i: usize, l: &[Lanes; 4]) {
@@ -339,7 +339,9 @@ pub mod avx2 {
     use nalgebra::{UnitQuaternion, Vector3};
     use std::arch::x86_64::*;
 
-    /// Whether this CPU runs the functions below.
+    /// Whether this CPU runs the functions below (the tests' check; the DEM asks
+    /// [`super::isa`]).
+    #[cfg(test)]
     pub fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx2")
     }
@@ -399,7 +401,7 @@ pub mod avx2 {
     /// v[i..i + 8] as x, y, z lanes.
     ///
     /// # Safety
-    /// Only on a CPU with AVX2 ([`available`]).
+    /// Only on a CPU with AVX2 ([`super::isa`] giving [`super::Isa::Avx2`]).
     #[inline]
     #[target_feature(enable = "avx2")]
     pub fn load3(v: &[Vector3<f64>], i: usize) -> [Lanes; 3] {
@@ -416,7 +418,7 @@ pub mod avx2 {
     /// Writes x, y, z lanes to v[i..i + 8].
     ///
     /// # Safety
-    /// Only on a CPU with AVX2 ([`available`]).
+    /// Only on a CPU with AVX2 ([`super::isa`] giving [`super::Isa::Avx2`]).
     #[inline]
     #[target_feature(enable = "avx2")]
     pub fn store3(v: &mut [Vector3<f64>], i: usize, l: &[Lanes; 3]) {
@@ -440,7 +442,7 @@ pub mod avx2 {
     /// two-sphere bodies) and the odd ones (second sphere).
     ///
     /// # Safety
-    /// Only on a CPU with AVX2 ([`available`]).
+    /// Only on a CPU with AVX2 ([`super::isa`] giving [`super::Isa::Avx2`]).
     #[inline]
     #[target_feature(enable = "avx2")]
     pub fn load3_pairs(v: &[Vector3<f64>], k: usize) -> [[Lanes; 3]; 2] {
@@ -465,7 +467,7 @@ pub mod avx2 {
     /// The inverse of [`load3_pairs`].
     ///
     /// # Safety
-    /// Only on a CPU with AVX2 ([`available`]).
+    /// Only on a CPU with AVX2 ([`super::isa`] giving [`super::Isa::Avx2`]).
     #[inline]
     #[target_feature(enable = "avx2")]
     pub fn store3_pairs(v: &mut [Vector3<f64>], k: usize, l: &[[Lanes; 3]; 2]) {
@@ -490,7 +492,7 @@ pub mod avx2 {
     /// q[i..i + 8] as (w, i, j, k) lanes.
     ///
     /// # Safety
-    /// Only on a CPU with AVX2 ([`available`]).
+    /// Only on a CPU with AVX2 ([`super::isa`] giving [`super::Isa::Avx2`]).
     #[inline]
     #[target_feature(enable = "avx2")]
     pub fn load_quat(q: &[UnitQuaternion<f64>], i: usize) -> [Lanes; 4] {
@@ -523,7 +525,7 @@ pub mod avx2 {
     /// Writes (w, i, j, k) lanes to q[i..i + 8].
     ///
     /// # Safety
-    /// Only on a CPU with AVX2 ([`available`]).
+    /// Only on a CPU with AVX2 ([`super::isa`] giving [`super::Isa::Avx2`]).
     #[inline]
     #[target_feature(enable = "avx2")]
     pub fn store_quat(q: &mut [UnitQuaternion<f64>], i: usize, l: &[Lanes; 4]) {

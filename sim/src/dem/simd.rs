@@ -6,14 +6,14 @@
 
 /// SIMD widths the loops are compiled for.
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Simd {
+pub(super) enum Simd {
     Avx512,
     Avx2,
     Baseline,
 }
 
-/// The widest SIMD of this CPU.
-fn simd_level() -> Simd {
+/// The widest SIMD of this CPU (the lane kernels' and [`super::aos_lanes::isa`]'s choice).
+pub(super) fn simd_level() -> Simd {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
